@@ -18,6 +18,8 @@ import math
 
 import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import intrinsic
 
 from ..environment.terrain import bilinear_height
 
@@ -45,8 +47,35 @@ FINE_FACTOR = 2
 
 @nb.njit(cache=True)
 def wrap_pi(a):
-    """Wrap an angle (rad) to [−π, π)."""
+    """Wrap an angle (rad) to [−π, π).
+
+    The kernel wraps differences of two wrapped angles (|a| < 2π), where two branches
+    are several times cheaper than the floating-point modulo; larger angles take it."""
+    if -math.pi <= a < math.pi:
+        return a
+    if -3.0 * math.pi <= a < 3.0 * math.pi:
+        return a - 2.0 * math.pi if a >= math.pi else a + 2.0 * math.pi
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@nb.njit(cache=True, inline="always")
+def _norm(a, b):
+    """√(a² + b²) without hypot's overflow guard (lengths here are far from overflow)."""
+    return math.sqrt(a * a + b * b)
+
+
+@nb.njit(cache=True, inline="always")
+def _air_velocity(gn, ge, w_n, w_e, v_air):
+    """Air velocity (north, east) that holds ground course unit vector (gn, ge), the
+    ground speed and whether the course can be flown (see :func:`wind_triangle`); when
+    it cannot, the air velocity along the course is returned."""
+    w_par = w_n * gn + w_e * ge
+    w_perp = -w_n * ge + w_e * gn  # wind along n̂ = (−ge, gn), the normal of the course
+    if abs(w_perp) >= v_air:
+        return v_air * gn, v_air * ge, 0.0, False
+    a_par = math.sqrt(v_air * v_air - w_perp * w_perp)
+    vg = a_par + w_par
+    return vg * gn - w_n, vg * ge - w_e, vg, vg > 1e-6
 
 
 @nb.njit(cache=True)
@@ -66,16 +95,20 @@ def wind_triangle(gn, ge, w_n, w_e, v_air):
     feasible : bool
         False when |w⊥| ≥ V or V_g ≤ 0.
     """
-    w_par = w_n * gn + w_e * ge
-    w_perp = -w_n * ge + w_e * gn  # wind along n̂ = (−ge, gn), the normal of the course
-    if abs(w_perp) >= v_air:
-        return math.atan2(ge, gn), 0.0, False
-    a_par = math.sqrt(v_air * v_air - w_perp * w_perp)
-    vg = a_par + w_par
-    # air velocity = vg*g - w
-    an = vg * gn - w_n
-    ae = vg * ge - w_e
-    return math.atan2(ae, an), vg, vg > 1e-6
+    an, ae, vg, ok = _air_velocity(gn, ge, w_n, w_e, v_air)
+    return math.atan2(ae, an), vg, ok
+
+
+@nb.njit(cache=True, inline="always")
+def _angle_between(an, ae, bn, be, v_air):
+    """|angle| (rad) between two air velocities of magnitude ``v_air``: 2 asin(c / 2V)
+    with c the chord; its series x + x³/24 + 3x⁵/640 (x = c/V, error < 2e-7 rad for
+    x < 0.3) avoids the arcsine on the small steps of the fine grid."""
+    x = _norm(an - bn, ae - be) / v_air
+    if x < 0.3:
+        x2 = x * x
+        return x * (1.0 + x2 * (1.0 / 24.0 + x2 * (3.0 / 640.0)))
+    return 2.0 * math.asin(min(0.5 * x, 1.0))
 
 
 @nb.njit(cache=True)
@@ -129,8 +162,8 @@ def control_points(x, nc, start, course_unit, fap, downwind_unit):
 G_START, G_COURSE, G_FAP, G_DOWN, G_TARGET, G_WIND = 0, 1, 2, 3, 4, 5
 # entries of the ``scal`` argument of evaluate_packed
 (S_V, S_VZ, S_KYR, S_Z0, S_PSI0, S_FA_SPEED, S_FA_HEADING, S_BUFFER, S_ZR, S_KM, S_KCP,
- S_HN0, S_HE0, S_HDN, S_HDE) = range(15)
-N_SCAL = 15
+ S_HN0, S_HE0, S_HDN, S_HDE, S_HEADINGS) = range(16)
+N_SCAL = 16
 
 
 @nb.njit(cache=True)
@@ -143,13 +176,14 @@ def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out):
                           scal[S_KYR], scal[S_Z0], scal[S_PSI0], scal[S_FA_SPEED],
                           scal[S_FA_HEADING], n_fa, heights, scal[S_HN0], scal[S_HE0],
                           scal[S_HDN], scal[S_HDE], scal[S_BUFFER], scal[S_ZR], scal[S_KM],
-                          scal[S_KCP], path, out)
+                          scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0)
 
 
 @nb.njit(cache=True)
 def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target, wind,
                    v_air, v_z, k_yr, z0, psi0, fa_speed, fa_heading, n_fa,
-                   heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r, k_m, k_cp, path, out):
+                   heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r, k_m, k_cp, path, out,
+                   headings=True):
     """Evaluate one candidate chain (Eqs. 6-11); fills ``path`` and ``out``.
 
     Parameters
@@ -185,6 +219,9 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     out : ndarray (OUT_SIZE,)
         Output: cost, z_miss, max |ψ̇|, min clearance margin, min clearance of the curve
         samples, rows used, wind-infeasible flag, final altitude.
+    headings : bool
+        Fill the heading column of ``path`` (the optimiser's evaluations skip it: the
+        cost and constraints need only the angles between successive air velocities).
 
     Returns
     -------
@@ -203,7 +240,8 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     # yaw rate on the fine grid: a cusp or a tight loop between two of the N arc-length
     # samples cannot hide from the constraint (the N samples alone under-resolve them)
     fine_rate = 0.0
-    f_psi = psi0
+    f_an = v_air * math.cos(psi0)  # air velocity of the previous fine segment
+    f_ae = v_air * math.sin(psi0)
     f_dt = 0.0
     for i in range(nc):
         # arc-length table
@@ -213,23 +251,24 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         for k in range(1, n_fine):
             t = k / (n_fine - 1.0)
             qn, qe = _bez(cps, i, t)
-            seg = math.hypot(qn - pn, qe - pe)
+            seg = _norm(qn - pn, qe - pe)
             s_fine[k] = s_fine[k - 1] + seg
             tau_fine[k] = t
             if seg > 1e-9:
-                psi_k, vg_k, ok_k = wind_triangle((qn - pn) / seg, (qe - pe) / seg, w_n, w_e,
-                                                  v_air)
+                an_k, ae_k, vg_k, ok_k = _air_velocity((qn - pn) / seg, (qe - pe) / seg, w_n,
+                                                       w_e, v_air)
                 if not ok_k:
                     wind_bad += 1.0
                     vg_k = 0.1
                 dt_k = seg / vg_k
-                dpsi = abs(wrap_pi(psi_k - f_psi))
+                dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
                 half = 0.5 * (dt_k + f_dt)
                 if dpsi > 1e-12:
                     rate = dpsi / half if half > 1e-12 else 1e3
                     if rate > fine_rate:
                         fine_rate = rate
-                f_psi = psi_k
+                f_an = an_k
+                f_ae = ae_k
                 f_dt = dt_k
             pn, pe = qn, qe
         total = s_fine[n_fine - 1]
@@ -260,48 +299,62 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         row += 1
     n_rows = row
 
-    # headings and time steps per segment
+    # air velocity and time step per segment (the heading is its direction)
+    air_n = np.empty(n_rows)
+    air_e = np.empty(n_rows)
     t_acc = 0.0
     path[0, COL_T] = 0.0
-    prev_psi = 0.0
+    fa_an = v_air * math.cos(fa_heading)
+    fa_ae = v_air * math.sin(fa_heading)
     for k in range(n_rows - 1):
         dn = path[k + 1, COL_N] - path[k, COL_N]
         de = path[k + 1, COL_E] - path[k, COL_E]
-        seg = math.hypot(dn, de)
+        seg = _norm(dn, de)
         if k >= n_curve_rows - 1:
-            psi = fa_heading
+            an, ae = fa_an, fa_ae
             dt = seg / fa_speed
         elif seg < 1e-9:
-            psi = prev_psi if k > 0 else math.atan2(course_unit[1], course_unit[0])
+            if k > 0:
+                an, ae = air_n[k - 1], air_e[k - 1]
+            else:  # heading along the ground course
+                an, ae = v_air * course_unit[0], v_air * course_unit[1]
             dt = 0.0
         else:
-            psi, vg, ok = wind_triangle(dn / seg, de / seg, w_n, w_e, v_air)
+            an, ae, vg, ok = _air_velocity(dn / seg, de / seg, w_n, w_e, v_air)
             if not ok:
                 wind_bad += 1.0
                 vg = 0.1
             dt = seg / vg
-        path[k, COL_PSI] = psi
+        air_n[k] = an
+        air_e[k] = ae
         t_acc += dt
         path[k + 1, COL_T] = t_acc
-        prev_psi = psi
-    path[n_rows - 1, COL_PSI] = fa_heading
+    air_n[n_rows - 1] = fa_an
+    air_e[n_rows - 1] = fa_ae
+    if headings:
+        for k in range(n_rows - 1):
+            path[k, COL_PSI] = math.atan2(air_e[k], air_n[k])
+        path[n_rows - 1, COL_PSI] = fa_heading
 
-    # yaw rates (step 4 of Sec. II.B) and altitude (Eq. 6)
+    # yaw rates (step 4 of Sec. II.B) and altitude (Eq. 6); |Δψ| is the angle between
+    # successive air velocities (all of magnitude V)
     max_rate = 0.0
     z = z0
     path[0, COL_Z] = z0
+    psi0_n = v_air * math.cos(psi0)
+    psi0_e = v_air * math.sin(psi0)
     for k in range(n_rows - 1):
         dt_k = path[k + 1, COL_T] - path[k, COL_T]
         turn = 0.0
         if k == 0:
-            dpsi = abs(wrap_pi(path[0, COL_PSI] - psi0))
+            dpsi = _angle_between(air_n[0], air_e[0], psi0_n, psi0_e, v_air)
             if dpsi > 1e-9:
                 rate = dpsi / (0.5 * dt_k) if dt_k > 1e-9 else 1e3
                 if rate > max_rate:
                     max_rate = rate
             turn = dpsi
         else:
-            dpsi = abs(wrap_pi(path[k, COL_PSI] - path[k - 1, COL_PSI]))
+            dpsi = _angle_between(air_n[k], air_e[k], air_n[k - 1], air_e[k - 1], v_air)
             dt_prev = path[k, COL_T] - path[k - 1, COL_T]
             dt_half = 0.5 * (dt_prev + dt_k)
             if dt_half > 1e-9:
@@ -339,7 +392,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     cost = z_miss
     for i in range(nc - 1):
         base = 2 * nc + 3 * i
-        cost += k_m * math.hypot(x[base] - target[0], x[base + 1] - target[1])
+        cost += k_m * _norm(x[base] - target[0], x[base + 1] - target[1])
         cost += k_cp * abs(x[2 * i + 1] - x[2 * i + 2])
     if wind_bad > 0.0:
         cost += 1e3 * wind_bad
@@ -352,6 +405,105 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     out[OUT_WIND_INFEASIBLE] = wind_bad
     out[OUT_Z_FINAL] = z_final
     return cost
+
+
+# ------------------------------------------------------- callbacks for NLopt's C API
+# (used by foilpath.guidance.native; kept in this file so that numba's cache, which is
+# keyed per source file, recompiles them whenever the kernel above changes)
+# The callbacks receive one pointer: an int64 array ``hdr`` with sizes and the
+# addresses of the arrays they work on.
+I_NC, I_NPER, I_NFA, I_NX, I_HROWS, I_HCOLS, I_PROWS = range(7)
+I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE = range(7, 13)
+N_HDR = 13
+# ``state`` (float64): counters, flags and the best point, written by the callbacks
+ST_EVALS, ST_BEST_COST, ST_HAVE_BEST, ST_ABS, ST_FTOL_ABS, ST_RATE_LIMIT, ST_HAS_LAST = range(7)
+ST_LAST_VALS = 7  # 3 values: cost, c_rate, c_clear
+ST_LAST_X = 10  # nx values, then best_x (nx values)
+STOP_SIGNAL = -1.0e300
+"""Objective value reported at a point that meets the absolute stop."""
+STOPVAL = -1.0e299
+"""NLopt ``stopval``: only :data:`STOP_SIGNAL` is below it (costs are ≥ 0)."""
+
+
+def state_size(nx: int) -> int:
+    """Length of the ``state`` array for ``nx`` decision variables."""
+    return ST_LAST_X + 2 * nx
+
+
+@intrinsic
+def _f64_ptr(typingctx, addr):
+    """Reinterpret an integer address as ``double *`` (for ``numba.carray``)."""
+    sig = types.CPointer(types.float64)(addr)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@nb.njit(cache=True)
+def _point(n, x_ptr, hdr_ptr):
+    """Evaluate the point once (cached by value); returns (cost, c_rate, c_clear)."""
+    hdr = nb.carray(hdr_ptr, N_HDR)
+    nx = hdr[I_NX]
+    st = nb.carray(_f64_ptr(hdr[I_STATE]), ST_LAST_X + 2 * nx)
+    x = nb.carray(x_ptr, n)
+    same = st[ST_HAS_LAST] > 0.0
+    if same:
+        for i in range(n):
+            if st[ST_LAST_X + i] != x[i]:
+                same = False
+                break
+    if same:
+        return st[ST_LAST_VALS], st[ST_LAST_VALS + 1], st[ST_LAST_VALS + 2]
+    geo = nb.carray(_f64_ptr(hdr[I_GEO]), (6, 2))
+    scal = nb.carray(_f64_ptr(hdr[I_SCAL]), N_SCAL)
+    heights = nb.carray(_f64_ptr(hdr[I_HEIGHTS]), (hdr[I_HROWS], hdr[I_HCOLS]))
+    path = nb.carray(_f64_ptr(hdr[I_PATH]), (hdr[I_PROWS], 5))
+    out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE)
+    evaluate_packed(x, hdr[I_NC], hdr[I_NPER], hdr[I_NFA], geo, scal, heights, path, out)
+    st[ST_EVALS] += 1.0
+    c_rate = out[OUT_MAX_RATE] - st[ST_RATE_LIMIT] + 10.0 * out[OUT_WIND_INFEASIBLE]
+    c_clear = -out[OUT_MIN_MARGIN]
+    cost = out[OUT_COST]
+    for i in range(n):
+        st[ST_LAST_X + i] = x[i]
+    st[ST_HAS_LAST] = 1.0
+    st[ST_LAST_VALS] = cost
+    st[ST_LAST_VALS + 1] = c_rate
+    st[ST_LAST_VALS + 2] = c_clear
+    if c_rate <= 0.0 and c_clear <= 0.0 and cost < st[ST_BEST_COST]:
+        st[ST_BEST_COST] = cost
+        st[ST_HAVE_BEST] = 1.0
+        for i in range(n):
+            st[ST_LAST_X + nx + i] = x[i]
+        if out[OUT_ZMISS] < st[ST_FTOL_ABS]:
+            st[ST_ABS] = 1.0
+    return cost, c_rate, c_clear
+
+
+_OBJ_SIG = types.float64(types.uint32, types.CPointer(types.float64),
+                         types.CPointer(types.float64), types.CPointer(types.int64))
+_CON_SIG = types.void(types.uint32, types.CPointer(types.float64), types.uint32,
+                      types.CPointer(types.float64), types.CPointer(types.float64),
+                      types.CPointer(types.int64))
+
+
+@nb.cfunc(_OBJ_SIG, cache=True)
+def objective_cfunc(n, x, grad, hdr):
+    cost, _, _ = _point(n, x, hdr)
+    st = nb.carray(_f64_ptr(nb.carray(hdr, N_HDR)[I_STATE]), ST_LAST_X)
+    if st[ST_ABS] > 0.0:
+        return STOP_SIGNAL
+    return cost
+
+
+@nb.cfunc(_CON_SIG, cache=True)
+def constraints_cfunc(m, result, n, x, grad, hdr):
+    _, c_rate, c_clear = _point(n, x, hdr)
+    res = nb.carray(result, m)
+    res[0] = c_rate
+    res[1] = c_clear
 
 
 def path_rows(nc: int, n_per: int, n_fa: int) -> int:

@@ -24,6 +24,7 @@ from ..environment.terrain import Heightfield
 from ..geometry import bezier
 from ..vehicle.parameters import KinematicParams
 from . import cost as K
+from . import native
 from .fallback import altitude_margin, circle_fallback, dubins_fallback
 from .plan import Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
 
@@ -170,10 +171,13 @@ class _Evaluator:
         self.heights = heights
         self.rate_limit = prob.params.yaw_rate_max_rad_s * (1.0 - 1e-3)
 
-    def evaluate(self, x: np.ndarray) -> np.ndarray:
+    def evaluate(self, x: np.ndarray, headings: bool = False) -> np.ndarray:
+        """Kernel outputs at ``x``; ``headings`` also fills the path's heading column."""
         self.evals_screened += 1
+        self.scal[K.S_HEADINGS] = 1.0 if headings else 0.0
         K.evaluate_packed(x, self.nc, self.n_per, N_FINAL_APPROACH, self.geo, self.scal,
                           self.heights, self.path, self.out)
+        self.scal[K.S_HEADINGS] = 0.0
         return self.out
 
     def constraints(self, out: np.ndarray) -> tuple[float, float]:
@@ -416,34 +420,50 @@ def warm_start_guess(previous: Plan, prob: PlanningProblem) -> tuple[int, np.nda
 
 
 def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_left: float,
-             max_evals: int | None = None):
+             max_evals: int | None = None, use_native: bool | None = None):
+    """One COBYLA attempt from ``x0``; returns (Attempt, evaluator, best feasible x).
+
+    ``use_native`` picks the compiled-callback route (:mod:`.native`, the default when
+    NLopt's C API is bound) or NLopt's Python wrapper; both visit the same points."""
     cfg = prob.config
     ev = _Evaluator(prob, nc)
     nv = bezier.n_variables(nc)
     lb, ub, step = _bounds(prob, nc)
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
-    opt = nlopt.opt(nlopt.LN_COBYLA, nv)
-    opt.set_lower_bounds(lb)
-    opt.set_upper_bounds(ub)
-    opt.set_initial_step(step)
-    opt.set_min_objective(ev.objective)
-    opt.add_inequality_mconstraint(ev.mconstraint, [1e-9, 1e-9])
-    opt.set_ftol_rel(cfg.ftol_rel)
-    opt.set_maxeval(max_evals or cfg.max_evals)
-    opt.set_maxtime(max(min(cfg.attempt_time_cap_s, time_left), 1e-3))
+    cap = max_evals or cfg.max_evals
+    max_time = max(min(cfg.attempt_time_cap_s, time_left), 1e-3)
+    if use_native is None:
+        use_native = native.available()
     t0 = time.perf_counter()
-    forced = False
-    try:
-        opt.optimize(x0)
-        code = opt.last_optimize_result()
-    except nlopt.ForcedStop:
-        forced = True
-        code = nlopt.FORCED_STOP
-    except (nlopt.RoundoffLimited, ValueError, RuntimeError):
-        code = nlopt.FAILURE
+    if use_native:
+        code, ev.evals, best_x = native.cobyla(
+            x0, lb, ub, step, nc=nc, n_per=ev.n_per, n_fa=N_FINAL_APPROACH, geo=ev.geo,
+            scal=ev.scal, heights=ev.heights, path=ev.path, out=ev.out,
+            rate_limit=ev.rate_limit, ftol_abs=cfg.ftol_abs_m, ftol_rel=cfg.ftol_rel,
+            max_evals=cap, max_time_s=max_time)
+        ev.best_x = best_x
+        if code < 0:  # roundoff-limited, invalid arguments, out of memory
+            code = nlopt.FAILURE
+    else:
+        opt = nlopt.opt(nlopt.LN_COBYLA, nv)
+        opt.set_lower_bounds(lb)
+        opt.set_upper_bounds(ub)
+        opt.set_initial_step(step)
+        opt.set_min_objective(ev.objective)
+        opt.add_inequality_mconstraint(ev.mconstraint, [1e-9, 1e-9])
+        opt.set_ftol_rel(cfg.ftol_rel)
+        opt.set_maxeval(cap)
+        opt.set_maxtime(max_time)
+        try:
+            opt.optimize(x0)
+            code = opt.last_optimize_result()
+        except nlopt.ForcedStop:
+            code = nlopt.STOPVAL_REACHED  # the absolute stop (what the native route reports)
+        except (nlopt.RoundoffLimited, ValueError, RuntimeError):
+            code = nlopt.FAILURE
     elapsed = time.perf_counter() - t0
     timed_out = code == nlopt.MAXTIME_REACHED
-    converged = forced or code in _CONVERGED
+    converged = code in _CONVERGED
     if ev.best_x is not None:
         out = ev.evaluate(ev.best_x)
         zmiss = float(out[K.OUT_ZMISS])
@@ -457,7 +477,7 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
 
 
 def _bezier_plan(prob: PlanningProblem, ev: _Evaluator, x: np.ndarray) -> Plan:
-    out = ev.evaluate(x)
+    out = ev.evaluate(x, headings=True)
     rows = int(out[K.OUT_ROWS])
     p = ev.path[:rows]
     cps = K.control_points(x, ev.nc, prob.start, prob.course_unit, prob.fap, prob.downwind_unit)

@@ -1,0 +1,187 @@
+"""NLopt's COBYLA driven from compiled callbacks (no Python in the optimiser's loop).
+
+The PyPI ``nlopt`` wheel exports NLopt's C API from its extension module.  Here that
+library is opened with :mod:`ctypes` and handed two numba ``cfunc`` callbacks — the
+objective and the two inequality constraints of the planner (Fowler & Rogers 2014,
+Eqs. 9-11 and the yaw-rate / terrain constraints) — so an optimiser attempt runs
+entirely in C and machine code.  Through the Python wrapper each evaluation pays two
+Python calls, array conversions and a cache look-up (6-20 µs, as much as the kernel of a
+one-curve candidate); here it pays nothing beyond the kernel.
+
+The callbacks do exactly what :class:`foilpath.guidance.planner._Evaluator` does through
+the wrapper — one kernel evaluation per distinct point, the best feasible point kept,
+the absolute stop once a feasible point misses by less than ``ftol_abs`` — so both
+routes visit the same points and return the same plan, bit for bit (tested).  The
+absolute stop is signalled to NLopt through its ``stopval``: the objective reports
+``STOP_SIGNAL`` at such a point, and COBYLA stops with ``NLOPT_STOPVAL_REACHED`` when a
+feasible point's objective is below ``stopval`` (NLopt ``cobyla.c``, "check for
+minf_max reached by feasible point").
+
+:func:`available` says whether the C API could be bound; the planner falls back to the
+Python wrapper when it cannot.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+
+from .cost import (
+    I_GEO,
+    I_HCOLS,
+    I_HEIGHTS,
+    I_HROWS,
+    I_NC,
+    I_NFA,
+    I_NPER,
+    I_NX,
+    I_OUT,
+    I_PATH,
+    I_PROWS,
+    I_SCAL,
+    I_STATE,
+    N_HDR,
+    ST_BEST_COST,
+    ST_EVALS,
+    ST_FTOL_ABS,
+    ST_HAVE_BEST,
+    ST_LAST_X,
+    ST_RATE_LIMIT,
+    STOPVAL,
+    constraints_cfunc,
+    objective_cfunc,
+    state_size,
+)
+
+# ---------------------------------------------------------------- the C API
+_LIB = None
+_BOUND: list[bool] = []
+_DBL_P = ctypes.POINTER(ctypes.c_double)
+
+
+def _bind():
+    global _LIB
+    if _BOUND:
+        return _BOUND[0]
+    try:
+        import nlopt
+
+        lib = ctypes.CDLL(nlopt._nlopt.__file__)
+        vp, c_d, c_u, c_i = ctypes.c_void_p, ctypes.c_double, ctypes.c_uint, ctypes.c_int
+        sigs = {
+            "nlopt_create": (vp, [c_i, c_u]),
+            "nlopt_destroy": (None, [vp]),
+            "nlopt_set_lower_bounds": (c_i, [vp, _DBL_P]),
+            "nlopt_set_upper_bounds": (c_i, [vp, _DBL_P]),
+            "nlopt_set_initial_step": (c_i, [vp, _DBL_P]),
+            "nlopt_set_min_objective": (c_i, [vp, vp, vp]),
+            "nlopt_add_inequality_mconstraint": (c_i, [vp, c_u, vp, vp, _DBL_P]),
+            "nlopt_set_ftol_rel": (c_i, [vp, c_d]),
+            "nlopt_set_maxeval": (c_i, [vp, c_i]),
+            "nlopt_set_maxtime": (c_i, [vp, c_d]),
+            "nlopt_set_stopval": (c_i, [vp, c_d]),
+            "nlopt_optimize": (c_i, [vp, _DBL_P, _DBL_P]),
+        }
+        for name, (res, args) in sigs.items():
+            fn = getattr(lib, name)
+            fn.restype = res
+            fn.argtypes = args
+        _LIB = lib
+        _BOUND.append(True)
+    except (ImportError, AttributeError, OSError):
+        _BOUND.append(False)
+    return _BOUND[0]
+
+
+def available() -> bool:
+    """True when NLopt's C API is bound (the planner then uses :func:`cobyla`)."""
+    return _bind()
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(_DBL_P)
+
+
+def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, nc: int,
+           n_per: int, n_fa: int, geo: np.ndarray, scal: np.ndarray, heights: np.ndarray,
+           path: np.ndarray, out: np.ndarray, rate_limit: float, ftol_abs: float,
+           ftol_rel: float, max_evals: int, max_time_s: float, con_tol: float = 1e-9):
+    """One COBYLA attempt (``LN_COBYLA``) on the planner's cost and constraints.
+
+    Parameters
+    ----------
+    x0, lb, ub, step : ndarray (nx,)
+        Initial point, bounds and initial step of the decision vector (m, rad).
+    nc, n_per, n_fa : int
+        Curves, samples per curve N and final-approach samples.
+    geo, scal, heights, path, out : ndarray
+        The packed kernel arguments of :func:`foilpath.guidance.cost.evaluate_packed`
+        (C-contiguous float64; ``path`` and ``out`` are written).
+    rate_limit : float
+        Yaw-rate bound, rad/s (constraint ``max |ψ̇| − rate_limit ≤ 0``).
+    ftol_abs : float
+        Absolute stop on z_miss of a feasible point, m.
+    ftol_rel : float
+        NLopt relative cost tolerance.
+    max_evals : int
+        Evaluation cap (the limit that shapes the result).
+    max_time_s : float
+        Wall-clock last guard, s.
+
+    Returns
+    -------
+    code : int
+        NLopt result code (``nlopt.STOPVAL_REACHED`` for the absolute stop).
+    evaluations : int
+        Distinct points evaluated.
+    best_x : ndarray or None
+        Best feasible point, None when no point was feasible.
+    """
+    if not _bind():
+        raise RuntimeError("NLopt's C API is not available")
+    lib = _LIB
+    nx = int(x0.size)
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (geo, scal, heights)]
+    for a in (path, out):
+        if not (a.flags.c_contiguous and a.dtype == np.float64):
+            raise ValueError("path and out must be C-contiguous float64 arrays")
+    st = np.zeros(state_size(nx))
+    st[ST_BEST_COST] = math.inf
+    st[ST_FTOL_ABS] = ftol_abs
+    st[ST_RATE_LIMIT] = rate_limit
+    hdr = np.zeros(N_HDR, dtype=np.int64)
+    hdr[I_NC], hdr[I_NPER], hdr[I_NFA], hdr[I_NX] = nc, n_per, n_fa, nx
+    hdr[I_HROWS], hdr[I_HCOLS] = arrays[2].shape
+    hdr[I_PROWS] = path.shape[0]
+    for slot, a in zip((I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE),
+                       (arrays[0], arrays[1], arrays[2], path, out, st), strict=True):
+        hdr[slot] = a.ctypes.data
+    x = np.array(x0, dtype=np.float64)
+    lo = np.ascontiguousarray(lb, dtype=np.float64)
+    hi = np.ascontiguousarray(ub, dtype=np.float64)
+    dx = np.ascontiguousarray(step, dtype=np.float64)
+    tol = np.full(2, con_tol)
+    fval = ctypes.c_double(0.0)
+    opt = lib.nlopt_create(25, nx)  # NLOPT_LN_COBYLA
+    if not opt:
+        raise MemoryError("nlopt_create failed")
+    try:
+        lib.nlopt_set_lower_bounds(opt, _ptr(lo))
+        lib.nlopt_set_upper_bounds(opt, _ptr(hi))
+        lib.nlopt_set_initial_step(opt, _ptr(dx))
+        lib.nlopt_set_min_objective(opt, objective_cfunc.address, hdr.ctypes.data)
+        lib.nlopt_add_inequality_mconstraint(opt, 2, constraints_cfunc.address, hdr.ctypes.data,
+                                             _ptr(tol))
+        lib.nlopt_set_ftol_rel(opt, ftol_rel)
+        lib.nlopt_set_maxeval(opt, int(max_evals))
+        lib.nlopt_set_maxtime(opt, float(max_time_s))
+        lib.nlopt_set_stopval(opt, STOPVAL)
+        code = int(lib.nlopt_optimize(opt, _ptr(x), ctypes.byref(fval)))
+    finally:
+        lib.nlopt_destroy(opt)
+    best = st[ST_LAST_X + nx:ST_LAST_X + 2 * nx].copy() if st[ST_HAVE_BEST] > 0 else None
+    # keep every array alive until here (the callbacks hold raw addresses)
+    del arrays, hdr, lo, hi, dx, tol
+    return code, int(st[ST_EVALS]), best

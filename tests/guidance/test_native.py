@@ -1,0 +1,71 @@
+"""The compiled-callback COBYLA route (foilpath.guidance.native) against NLopt's Python
+wrapper: the same kernel values reach the same COBYLA, so both must visit the same
+points and return the same plan, bit for bit."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from foilpath.guidance import cost as K
+from foilpath.guidance import native
+from foilpath.guidance import planner as P
+from foilpath.guidance.plan import GuidanceState, PlannerConfig
+from foilpath.scenario import build, load_scenario, reference_kinematics
+
+PARAMS = reference_kinematics()
+pytestmark = pytest.mark.skipif(not native.available(), reason="NLopt C API not bound")
+
+
+@pytest.mark.parametrize("nc,state,wind", [
+    (1, GuidanceState(-300.0, 100.0, 152.4, 0.0), (3.0, 0.0)),
+    (2, GuidanceState(-50.0, 60.0, 152.4, 2.0), (-4.0, 2.0)),
+    (3, GuidanceState(120.0, -90.0, 120.0, -1.0), (1.0, 5.0)),
+])
+def test_native_and_wrapper_attempts_agree(nc, state, wind):
+    prob = P.make_problem(state, (0.0, 0.0), wind, PARAMS, PlannerConfig(), None)
+    x0 = next(g[2] for g in P.initial_guesses(prob) if g[1] == nc)
+    a_nat, _, x_nat = P._attempt(prob, "t", nc, x0, 10.0, 400, use_native=True)
+    a_py, _, x_py = P._attempt(prob, "t", nc, x0, 10.0, 400, use_native=False)
+    assert a_nat.evaluations == a_py.evaluations > 1
+    assert (a_nat.converged, a_nat.accepted) == (a_py.converged, a_py.accepted)
+    assert (x_nat is None) == (x_py is None)
+    if x_nat is not None:
+        assert x_nat.tobytes() == x_py.tobytes()
+        assert a_nat.z_miss_m == a_py.z_miss_m
+
+
+def test_native_absolute_stop_reports_stopval():
+    """Restarting from an accepted point stops at once on the absolute criterion
+    (NLopt's stopval route), with the miss below ``ftol_abs``."""
+    setup = build(load_scenario("paper-nominal"))
+    prob = P.make_problem(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics,
+                          setup.planner, None)
+    x0 = np.array([0.4 * prob.distance_m] * 2)
+    att, _, x = P._attempt(prob, "t", 1, x0, 10.0, 400, use_native=True)
+    assert att.accepted and x is not None
+    att2, _, x2 = P._attempt(prob, "t", 1, x, 10.0, 400, use_native=True)
+    assert att2.converged and att2.evaluations == 1
+    assert att2.z_miss_m < setup.planner.ftol_abs_m
+    assert x2.tobytes() == x.tobytes()
+
+
+@settings(max_examples=200, deadline=None)
+@given(a=st.floats(-math.pi, math.pi), d=st.floats(-math.pi, math.pi),
+       v=st.floats(0.5, 20.0))
+def test_angle_between_matches_atan2(a, d, v):
+    """|Δψ| from the chord (series for small steps) equals |wrap(atan2 difference)|."""
+    an, ae = v * math.cos(a), v * math.sin(a)
+    bn, be = v * math.cos(a + d), v * math.sin(a + d)
+    exact = abs(K.wrap_pi(d))
+    assert K._angle_between(an, ae, bn, be, v) == pytest.approx(exact, abs=3e-7)
+
+
+@given(a=st.floats(-20.0, 20.0))
+def test_wrap_pi_range_and_equivalence(a):
+    w = K.wrap_pi(a)
+    assert -math.pi <= w < math.pi
+    assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
+    assert math.isclose(math.sin(w), math.sin(a), abs_tol=1e-9)
