@@ -302,3 +302,12 @@ def test_invalid_path_fields_raise():
         DubinsPath("LSL", (1.0, -1.0, 1.0), 1.0, (0.0, 0.0), 0.0)
     with pytest.raises(ValueError):
         dubins_shortest((0.0, 0.0), 0.0, (1.0, 0.0), 0.0, 1.0).sample(0.0)
+
+
+def test_wrap_angle_never_returns_minus_pi():
+    """Found by hypothesis: π − mod(π − a, 2π) rounds to −π when π − a is a tiny negative
+    number; the range is (−π, π]."""
+    a = np.array([math.pi, -math.pi, math.pi * (1 + 1e-16), 3 * math.pi, -3 * math.pi])
+    w = wrap_angle(a)
+    assert np.all((w > -math.pi) & (w <= math.pi))
+    assert wrap_angle(-math.pi) == math.pi and wrap_angle(math.pi * (1 + 1e-16)) == math.pi

@@ -25,10 +25,14 @@ pytestmark = pytest.mark.skipif(not native.available(), reason="NLopt C API not 
     (3, GuidanceState(120.0, -90.0, 120.0, -1.0), (1.0, 5.0)),
 ])
 def test_native_and_wrapper_attempts_agree(nc, state, wind):
-    prob = P.make_problem(state, (0.0, 0.0), wind, PARAMS, PlannerConfig(), None)
+    P.warmup()
+    # wall-clock guards far away: only the evaluation cap may end an attempt here
+    cfg = PlannerConfig(attempt_time_cap_s=60.0, total_time_cap_s=60.0)
+    prob = P.make_problem(state, (0.0, 0.0), wind, PARAMS, cfg, None)
     x0 = next(g[2] for g in P.initial_guesses(prob) if g[1] == nc)
     a_nat, _, x_nat = P._attempt(prob, "t", nc, x0, 10.0, 400, use_native=True)
     a_py, _, x_py = P._attempt(prob, "t", nc, x0, 10.0, 400, use_native=False)
+    assert not (a_nat.timed_out or a_py.timed_out)
     assert a_nat.evaluations == a_py.evaluations > 1
     assert (a_nat.converged, a_nat.accepted) == (a_py.converged, a_py.accepted)
     assert (x_nat is None) == (x_py is None)

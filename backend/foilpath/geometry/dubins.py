@@ -61,9 +61,12 @@ def _mod2pi(a: float) -> float:
 
 def wrap_angle(a):
     """Wrap angle(s) in rad to (-pi, pi] (scalar or array)."""
+    # the modulo of a tiny negative number rounds to 2π, which would give −π: fold it back
     if np.ndim(a) == 0:
-        return math.pi - (math.pi - float(a)) % _TWO_PI
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), _TWO_PI)
+        r = math.pi - (math.pi - float(a)) % _TWO_PI
+        return r + _TWO_PI if r <= -math.pi else r
+    r = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), _TWO_PI)
+    return np.where(r <= -np.pi, r + _TWO_PI, r)
 
 
 def _advance(n, e, psi, sigma: int, rho: float, ds):

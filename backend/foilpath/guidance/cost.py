@@ -33,6 +33,13 @@ OUT_ROWS = 5
 OUT_WIND_INFEASIBLE = 6
 OUT_Z_FINAL = 7
 OUT_SIZE = 8
+"""Length of the fixed part of ``out``; an ``out`` of OUT_SIZE + nc·RATE_GROUPS also
+receives the maximum yaw rate of each group (see :data:`RATE_GROUPS`)."""
+RATE_GROUPS = 3
+"""Yaw-rate groups per curve: the first and second half of each curve's samples (the
+final approach joins the last).  The optimiser gets one constraint per group instead of
+one on the overall maximum, so its linear models see which part of the path turns too
+fast."""
 
 # columns of the path table
 COL_T = 0
@@ -240,6 +247,10 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     # yaw rate on the fine grid: a cusp or a tight loop between two of the N arc-length
     # samples cannot hide from the constraint (the N samples alone under-resolve them)
     fine_rate = 0.0
+    grouped = out.shape[0] >= OUT_SIZE + nc * RATE_GROUPS
+    if grouped:
+        for g in range(nc * RATE_GROUPS):
+            out[OUT_SIZE + g] = 0.0
     f_an = v_air * math.cos(psi0)  # air velocity of the previous fine segment
     f_ae = v_air * math.sin(psi0)
     f_dt = 0.0
@@ -267,6 +278,11 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                     rate = dpsi / half if half > 1e-12 else 1e3
                     if rate > fine_rate:
                         fine_rate = rate
+                    if grouped:
+                        g = OUT_SIZE + i * RATE_GROUPS + min(k * RATE_GROUPS // n_fine,
+                                                             RATE_GROUPS - 1)
+                        if rate > out[g]:
+                            out[g] = rate
                 f_an = an_k
                 f_ae = ae_k
                 f_dt = dt_k
@@ -353,6 +369,8 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                 if rate > max_rate:
                     max_rate = rate
             turn = dpsi
+            if grouped and rate > out[OUT_SIZE]:
+                out[OUT_SIZE] = rate
         else:
             dpsi = _angle_between(air_n[k], air_e[k], air_n[k - 1], air_e[k - 1], v_air)
             dt_prev = path[k, COL_T] - path[k - 1, COL_T]
@@ -365,6 +383,15 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                 rate = 0.0
             if rate > max_rate:
                 max_rate = rate
+            if grouped:
+                ci = min(k // (n_per - 1), nc - 1)
+                if k >= n_curve_rows - 1:
+                    g = OUT_SIZE + nc * RATE_GROUPS - 1
+                else:
+                    g = OUT_SIZE + ci * RATE_GROUPS + min(
+                        (k - ci * (n_per - 1)) * RATE_GROUPS // (n_per - 1), RATE_GROUPS - 1)
+                if rate > out[g]:
+                    out[g] = rate
             turn = dpsi
         z = z - v_z * dt_k - k_yr * turn
         path[k + 1, COL_Z] = z
@@ -413,8 +440,8 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
 # The callbacks receive one pointer: an int64 array ``hdr`` with sizes and the
 # addresses of the arrays they work on.
 I_NC, I_NPER, I_NFA, I_NX, I_HROWS, I_HCOLS, I_PROWS = range(7)
-I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE = range(7, 13)
-N_HDR = 13
+I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE, I_NGROUPS = range(7, 14)
+N_HDR = 14
 # ``state`` (float64): counters, flags and the best point, written by the callbacks
 ST_EVALS, ST_BEST_COST, ST_HAVE_BEST, ST_ABS, ST_FTOL_ABS, ST_RATE_LIMIT, ST_HAS_LAST = range(7)
 ST_LAST_VALS = 7  # 3 values: cost, c_rate, c_clear
@@ -460,7 +487,7 @@ def _point(n, x_ptr, hdr_ptr):
     scal = nb.carray(_f64_ptr(hdr[I_SCAL]), N_SCAL)
     heights = nb.carray(_f64_ptr(hdr[I_HEIGHTS]), (hdr[I_HROWS], hdr[I_HCOLS]))
     path = nb.carray(_f64_ptr(hdr[I_PATH]), (hdr[I_PROWS], 5))
-    out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE)
+    out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE + hdr[I_NGROUPS])
     evaluate_packed(x, hdr[I_NC], hdr[I_NPER], hdr[I_NFA], geo, scal, heights, path, out)
     st[ST_EVALS] += 1.0
     c_rate = out[OUT_MAX_RATE] - st[ST_RATE_LIMIT] + 10.0 * out[OUT_WIND_INFEASIBLE]
@@ -502,8 +529,17 @@ def objective_cfunc(n, x, grad, hdr):
 def constraints_cfunc(m, result, n, x, grad, hdr):
     _, c_rate, c_clear = _point(n, x, hdr)
     res = nb.carray(result, m)
-    res[0] = c_rate
-    res[1] = c_clear
+    h = nb.carray(hdr, N_HDR)
+    ng = h[I_NGROUPS]
+    if ng == 0:
+        res[0] = c_rate
+    else:  # the point just evaluated (or the cached one) is x: ``out`` holds its groups
+        out = nb.carray(_f64_ptr(h[I_OUT]), OUT_SIZE + ng)
+        st = nb.carray(_f64_ptr(h[I_STATE]), ST_LAST_X)
+        bad = 10.0 * out[OUT_WIND_INFEASIBLE]
+        for g in range(ng):
+            res[g] = out[OUT_SIZE + g] - st[ST_RATE_LIMIT] + bad
+    res[m - 1] = c_clear
 
 
 def path_rows(nc: int, n_per: int, n_fa: int) -> int:

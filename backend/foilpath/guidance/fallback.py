@@ -218,9 +218,23 @@ def _alignment_time(p0, psi0: float, sigma: int, target, wind, params: Kinematic
     """
     v, om = params.v_ss_mps, params.yaw_rate_max_rad_s
 
-    def err(t):
-        n, e = _turn_position(p0, psi0, sigma, t, wind, v, om)
-        return _aim_error(n, e, psi0 + sigma * om * np.asarray(t, dtype=float), target, wind, v)
+    rho = v / om
+    wn, we = float(wind[0]), float(wind[1])
+
+    def err(t):  # scalar _aim_error(_turn_position(t)) with math (Brent calls it ~10 times)
+        half = 0.5 * om * t
+        chord = 2.0 * rho * math.sin(half)
+        mid = psi0 + sigma * half
+        n = p0[0] + wn * t + chord * math.cos(mid)
+        e = p0[1] + we * t + chord * math.sin(mid)
+        g = math.atan2(target[1] - e, target[0] - n)
+        cross = -wn * math.sin(g) + we * math.cos(g)
+        if abs(cross) > v or wn * math.cos(g) + we * math.sin(g) + math.sqrt(
+                max(v * v - cross * cross, 0.0)) <= 0.0:
+            return math.nan
+        psi_req = g - math.asin(max(-1.0, min(1.0, cross / v)))
+        d = psi_req - (psi0 + sigma * om * t)
+        return math.pi - (math.pi - d) % (2.0 * math.pi)  # wrap_angle, (−π, π]
 
     t_cap = _TURN_SEARCH_REVOLUTIONS * 2.0 * math.pi / om
     k = int(math.ceil(_TURN_SEARCH_REVOLUTIONS * 2.0 * math.pi / _TURN_SEARCH_DPSI)) + 1
@@ -240,7 +254,7 @@ def _alignment_time(p0, psi0: float, sigma: int, target, wind, params: Kinematic
         return float(ts[i] if dist[i] <= dist[i + 1] else ts[i + 1])
     if es[i + 1] == 0.0:
         return float(ts[i + 1])
-    return float(brentq(lambda t: float(err(t)), ts[i], ts[i + 1], xtol=1e-10))
+    return float(brentq(err, ts[i], ts[i + 1], xtol=1e-10))
 
 
 def _margin(p0, z0: float, psi0: float, target, wind, params: KinematicParams) -> tuple:

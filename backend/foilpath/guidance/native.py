@@ -28,32 +28,7 @@ import math
 
 import numpy as np
 
-from .cost import (
-    I_GEO,
-    I_HCOLS,
-    I_HEIGHTS,
-    I_HROWS,
-    I_NC,
-    I_NFA,
-    I_NPER,
-    I_NX,
-    I_OUT,
-    I_PATH,
-    I_PROWS,
-    I_SCAL,
-    I_STATE,
-    N_HDR,
-    ST_BEST_COST,
-    ST_EVALS,
-    ST_FTOL_ABS,
-    ST_HAVE_BEST,
-    ST_LAST_X,
-    ST_RATE_LIMIT,
-    STOPVAL,
-    constraints_cfunc,
-    objective_cfunc,
-    state_size,
-)
+from . import cost as K
 
 # ---------------------------------------------------------------- the C API
 _LIB = None
@@ -107,7 +82,8 @@ def _ptr(a: np.ndarray):
 def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, nc: int,
            n_per: int, n_fa: int, geo: np.ndarray, scal: np.ndarray, heights: np.ndarray,
            path: np.ndarray, out: np.ndarray, rate_limit: float, ftol_abs: float,
-           ftol_rel: float, max_evals: int, max_time_s: float, con_tol: float = 1e-9):
+           ftol_rel: float, max_evals: int, max_time_s: float, n_groups: int = 0,
+           con_tol: float = 1e-9):
     """One COBYLA attempt (``LN_COBYLA``) on the planner's cost and constraints.
 
     Parameters
@@ -129,6 +105,9 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
         Evaluation cap (the limit that shapes the result).
     max_time_s : float
         Wall-clock last guard, s.
+    n_groups : int
+        0: one yaw-rate constraint on the maximum; else one per rate group
+        (``out`` then has ``OUT_SIZE + n_groups`` entries, see ``cost.RATE_GROUPS``).
 
     Returns
     -------
@@ -147,22 +126,26 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
     for a in (path, out):
         if not (a.flags.c_contiguous and a.dtype == np.float64):
             raise ValueError("path and out must be C-contiguous float64 arrays")
-    st = np.zeros(state_size(nx))
-    st[ST_BEST_COST] = math.inf
-    st[ST_FTOL_ABS] = ftol_abs
-    st[ST_RATE_LIMIT] = rate_limit
-    hdr = np.zeros(N_HDR, dtype=np.int64)
-    hdr[I_NC], hdr[I_NPER], hdr[I_NFA], hdr[I_NX] = nc, n_per, n_fa, nx
-    hdr[I_HROWS], hdr[I_HCOLS] = arrays[2].shape
-    hdr[I_PROWS] = path.shape[0]
-    for slot, a in zip((I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE),
+    st = np.zeros(K.state_size(nx))
+    st[K.ST_BEST_COST] = math.inf
+    st[K.ST_FTOL_ABS] = ftol_abs
+    st[K.ST_RATE_LIMIT] = rate_limit
+    hdr = np.zeros(K.N_HDR, dtype=np.int64)
+    hdr[K.I_NC], hdr[K.I_NPER], hdr[K.I_NFA], hdr[K.I_NX] = nc, n_per, n_fa, nx
+    hdr[K.I_HROWS], hdr[K.I_HCOLS] = arrays[2].shape
+    hdr[K.I_PROWS] = path.shape[0]
+    hdr[K.I_NGROUPS] = n_groups
+    if out.size < K.OUT_SIZE + n_groups:
+        raise ValueError("out is too short for the rate groups")
+    m = n_groups + 1 if n_groups else 2
+    for slot, a in zip((K.I_GEO, K.I_SCAL, K.I_HEIGHTS, K.I_PATH, K.I_OUT, K.I_STATE),
                        (arrays[0], arrays[1], arrays[2], path, out, st), strict=True):
         hdr[slot] = a.ctypes.data
     x = np.array(x0, dtype=np.float64)
     lo = np.ascontiguousarray(lb, dtype=np.float64)
     hi = np.ascontiguousarray(ub, dtype=np.float64)
     dx = np.ascontiguousarray(step, dtype=np.float64)
-    tol = np.full(2, con_tol)
+    tol = np.full(m, con_tol)
     fval = ctypes.c_double(0.0)
     opt = lib.nlopt_create(25, nx)  # NLOPT_LN_COBYLA
     if not opt:
@@ -171,17 +154,17 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
         lib.nlopt_set_lower_bounds(opt, _ptr(lo))
         lib.nlopt_set_upper_bounds(opt, _ptr(hi))
         lib.nlopt_set_initial_step(opt, _ptr(dx))
-        lib.nlopt_set_min_objective(opt, objective_cfunc.address, hdr.ctypes.data)
-        lib.nlopt_add_inequality_mconstraint(opt, 2, constraints_cfunc.address, hdr.ctypes.data,
+        lib.nlopt_set_min_objective(opt, K.objective_cfunc.address, hdr.ctypes.data)
+        lib.nlopt_add_inequality_mconstraint(opt, m, K.constraints_cfunc.address, hdr.ctypes.data,
                                              _ptr(tol))
         lib.nlopt_set_ftol_rel(opt, ftol_rel)
         lib.nlopt_set_maxeval(opt, int(max_evals))
         lib.nlopt_set_maxtime(opt, float(max_time_s))
-        lib.nlopt_set_stopval(opt, STOPVAL)
+        lib.nlopt_set_stopval(opt, K.STOPVAL)
         code = int(lib.nlopt_optimize(opt, _ptr(x), ctypes.byref(fval)))
     finally:
         lib.nlopt_destroy(opt)
-    best = st[ST_LAST_X + nx:ST_LAST_X + 2 * nx].copy() if st[ST_HAVE_BEST] > 0 else None
+    best = st[K.ST_LAST_X + nx:K.ST_LAST_X + 2 * nx].copy() if st[K.ST_HAVE_BEST] > 0 else None
     # keep every array alive until here (the callbacks hold raw addresses)
     del arrays, hdr, lo, hi, dx, tol
-    return code, int(st[ST_EVALS]), best
+    return code, int(st[K.ST_EVALS]), best

@@ -30,12 +30,8 @@ from .plan import Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
 
 N_FINAL_APPROACH = 10
 """Samples on the straight final approach FAP → target."""
-RING_RANDOM = 96
-"""Random junction candidates screened by :func:`ring_guesses`."""
-RING_SEED = 20140501
-"""Fixed seed of those candidates: the planner stays deterministic."""
-SCREEN_N_PER_CURVE = 20
-"""Samples per curve when screening candidates (the attempts then use the full N)."""
+GROUPED_RATES = True
+"""One yaw-rate constraint per rate group (cost.RATE_GROUPS) instead of one on the max."""
 
 _WARM = []
 
@@ -148,8 +144,8 @@ class _Evaluator:
         cfg = prob.config
         self.n_per = n_per or cfg.n_per_curve
         self.path = np.zeros((K.path_rows(nc, self.n_per, N_FINAL_APPROACH), 5))
-        self.out = np.zeros(K.OUT_SIZE)
-        self.evals_screened = 0  # every kernel call, optimiser or not
+        self.n_groups = nc * K.RATE_GROUPS if GROUPED_RATES else 0
+        self.out = np.zeros(K.OUT_SIZE + nc * K.RATE_GROUPS)
         self.last_x = b""
         self.last_vals = (math.inf, math.inf, math.inf)
         self.evals = 0
@@ -173,7 +169,6 @@ class _Evaluator:
 
     def evaluate(self, x: np.ndarray, headings: bool = False) -> np.ndarray:
         """Kernel outputs at ``x``; ``headings`` also fills the path's heading column."""
-        self.evals_screened += 1
         self.scal[K.S_HEADINGS] = 1.0 if headings else 0.0
         K.evaluate_packed(x, self.nc, self.n_per, N_FINAL_APPROACH, self.geo, self.scal,
                           self.heights, self.path, self.out)
@@ -211,7 +206,13 @@ class _Evaluator:
         return cost
 
     def mconstraint(self, result, x, grad):
-        _, result[0], result[1] = self._at(x)
+        _, c_rate, c_clear = self._at(x)
+        if self.n_groups:
+            bad = 10.0 * self.out[K.OUT_WIND_INFEASIBLE]
+            result[:-1] = self.out[K.OUT_SIZE:K.OUT_SIZE + self.n_groups] - self.rate_limit + bad
+        else:
+            result[0] = c_rate
+        result[-1] = c_clear
 
 
 def _bounds(prob: PlanningProblem, nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -271,77 +272,6 @@ def excess_leg_m(prob: PlanningProblem, margin_m: float) -> float:
     w = min(float(np.hypot(*prob.wind)), 0.98 * v)
     t_extra = max(margin_m, 0.0) / p.v_z_mps
     return t_extra / (1.0 / (v + w) + 1.0 / (v - w))
-
-
-def ring_guesses(prob: PlanningProblem, margin_m: float, keep: int = 3,
-                 ) -> tuple[list[tuple[str, int, np.ndarray]], int]:
-    """Screened two-curve guesses for a parafoil with altitude to burn (not in the paper).
-
-    Fowler & Rogers' guesses all lie near the line parafoil → target.  With much altitude
-    in hand close to the target (the "too high" corner of their Monte Carlo square) the
-    feasible paths are wide detours that COBYLA seldom reaches from there: most attempts
-    never find a point satisfying the yaw-rate constraint.  Here the junction is placed on
-    rings about the target (16 bearings, radii ΔL/4 and ΔL/2 with ΔL = 2 D, D from
-    :func:`excess_leg_m`: the detour the altitude margin asks for), heading along the
-    ring either way, with arms a third of each chord (gentle arcs); plus half-turn loops
-    off the current course and a fixed, seeded cloud of random junctions.
-    Each candidate is evaluated once; the ``keep`` feasible ones with the smallest
-    altitude miss become attempts.
-
-    Returns
-    -------
-    guesses : list of (tier, n_curves, x0)
-    evaluations : int
-        Kernel evaluations spent on screening.
-    """
-    if margin_m <= 0.0 or prob.config.max_curves < 2:
-        return [], 0
-    p = prob.params
-    dl = max(2.0 * excess_leg_m(prob, margin_m), 4.0 * p.min_turn_radius_m)
-    ev = _Evaluator(prob, 2, n_per=SCREEN_N_PER_CURVE)  # coarse: only ranks candidates
-    cands: list[tuple[float, str, np.ndarray]] = []  # feasible: (z_miss, tag, x)
-
-    def consider(x: np.ndarray, tag: str) -> None:
-        out = ev.evaluate(x)
-        c1, c2 = ev.constraints(out)
-        if c1 <= 0.0 and c2 <= 0.0:
-            cands.append((float(out[K.OUT_ZMISS]), tag, x))
-
-    for radius in (0.25 * dl, 0.5 * dl):
-        for kb in range(16):
-            b = 2.0 * math.pi * kb / 16.0
-            j = prob.target + radius * np.array([math.cos(b), math.sin(b)])
-            a1 = float(np.hypot(*(j - prob.start))) / 3.0
-            a2 = float(np.hypot(*(prob.fap - j))) / 3.0
-            for sgn in (1.0, -1.0):
-                consider(np.array([a1, a1, a2, a2, j[0], j[1], b + sgn * math.pi / 2.0]),
-                         f"ring{kb}{'+' if sgn > 0 else '-'}")
-    # loops: a half-turn of radius R on either side of the current course (cubic arms
-    # 4R/3 approximate a semicircle), then back towards the FAP
-    cu = prob.course_unit
-    nrm = np.array([-cu[1], cu[0]])
-    th_c = math.atan2(cu[1], cu[0])
-    rho = p.min_turn_radius_m * (1.0 + float(np.hypot(*prob.wind)) / p.v_ss_mps) ** 2
-    for kr, radius in enumerate((dl / (2.0 * math.pi), dl / 4.0, dl / 3.0)):
-        radius = max(radius, 1.5 * rho)
-        for sgn in (1.0, -1.0):
-            j = prob.start + 2.0 * sgn * radius * nrm
-            a2 = float(np.hypot(*(prob.fap - j))) / 3.0
-            consider(np.array([4.0 * radius / 3.0, 4.0 * radius / 3.0, a2, a2, j[0], j[1],
-                               th_c + math.pi]), f"loop{kr}{'+' if sgn > 0 else '-'}")
-    # and a fixed, seeded cloud of random junctions (deterministic: same seed every call)
-    rng = np.random.default_rng(RING_SEED)
-    span = 0.5 * dl + prob.distance_m
-    for kr in range(RING_RANDOM):
-        j = prob.target + rng.uniform(-span, span, size=2)
-        a = rng.uniform(0.1, 0.6, size=4)
-        c1_ = float(np.hypot(*(j - prob.start)))
-        c2_ = float(np.hypot(*(prob.fap - j)))
-        consider(np.array([a[0] * c1_, a[1] * c1_, a[2] * c2_, a[3] * c2_, j[0], j[1],
-                           rng.uniform(-math.pi, math.pi)]), f"cloud{kr}")
-    n_evals = ev.evals_screened
-    cands.sort(key=lambda c: c[0])
-    return [(f"bezier2-screen-{tag}", 2, x) for _, tag, x in cands[:keep]], n_evals
 
 
 def energy_guesses(prob: PlanningProblem, margin_m: float) -> list[tuple[str, int, np.ndarray]]:
@@ -440,7 +370,7 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
             x0, lb, ub, step, nc=nc, n_per=ev.n_per, n_fa=N_FINAL_APPROACH, geo=ev.geo,
             scal=ev.scal, heights=ev.heights, path=ev.path, out=ev.out,
             rate_limit=ev.rate_limit, ftol_abs=cfg.ftol_abs_m, ftol_rel=cfg.ftol_rel,
-            max_evals=cap, max_time_s=max_time)
+            max_evals=cap, max_time_s=max_time, n_groups=ev.n_groups)
         ev.best_x = best_x
         if code < 0:  # roundoff-limited, invalid arguments, out of memory
             code = nlopt.FAILURE
@@ -450,7 +380,8 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
         opt.set_upper_bounds(ub)
         opt.set_initial_step(step)
         opt.set_min_objective(ev.objective)
-        opt.add_inequality_mconstraint(ev.mconstraint, [1e-9, 1e-9])
+        opt.add_inequality_mconstraint(ev.mconstraint, [1e-9] * (ev.n_groups + 1 if ev.n_groups
+                                                                 else 2))
         opt.set_ftol_rel(cfg.ftol_rel)
         opt.set_maxeval(cap)
         opt.set_maxtime(max_time)
@@ -547,7 +478,6 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     guesses = initial_guesses(prob)
     singles = [g for g in guesses if g[1] == 1]
     multi = [g for g in guesses if g[1] > 1]
-    screen_evals = [0]
     if quick:
         tiers = tiers[:1] if warm is not None else singles[:1]
         singles, multi = [], []
@@ -564,8 +494,6 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
             # even the direct turn-and-glide cannot reach the target: longer multi-curve
             # paths cannot either, so the multi-curve tiers are skipped
             return
-        ring, screen_evals[0] = ring_guesses(prob, margin)
-        yield from ring
         yield from energy_guesses(prob, margin)
         yield from multi
 
@@ -574,7 +502,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         if time_left <= 0.0:
             timed_out = True
             break
-        budget = cfg.max_total_evals - screen_evals[0] - sum(a.evaluations for a in attempts)
+        budget = cfg.max_total_evals - sum(a.evaluations for a in attempts)
         if budget < 10:
             break
         att, ev, x = _attempt(prob, tier, nc, x0, time_left, min(cfg.max_evals, budget))
@@ -584,7 +512,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
             result = _bezier_plan(prob, ev, x)
             return dataclasses.replace(
                 result, attempts=tuple(attempts),
-                evaluations=screen_evals[0] + sum(a.evaluations for a in attempts),
+                evaluations=sum(a.evaluations for a in attempts),
                 altitude_margin_m=margin_box[0] if margin_box else math.nan,
                 timed_out=timed_out, solve_time_s=time.perf_counter() - t_start,
                 reason=f"converged ({tier})")
@@ -599,6 +527,6 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         why = "no Bézier path and positive altitude margin"
     return dataclasses.replace(
         fb, attempts=tuple(attempts),
-        evaluations=screen_evals[0] + sum(a.evaluations for a in attempts),
+        evaluations=sum(a.evaluations for a in attempts),
         altitude_margin_m=margin, timed_out=timed_out or fb.timed_out,
         solve_time_s=time.perf_counter() - t_start, reason=why)
