@@ -19,6 +19,11 @@ from corpus import hard_cases, paper_like  # noqa: E402
 from foilpath.guidance.planner import plan, warmup  # noqa: E402
 from foilpath.scenario import reference_kinematics  # noqa: E402
 
+REPEATS = 3
+"""Each state is planned this many times (same plan every time: the planner is
+deterministic); its solve time is the median of the repeats, which damps the noise of a
+shared machine."""
+
 
 def main() -> None:
     params = reference_kinematics()
@@ -26,15 +31,20 @@ def main() -> None:
     warmup()
     times, evals, kinds, ncs = [], [], collections.Counter(), collections.Counter()
     per_label = collections.defaultdict(list)
+    kinds_in_order = []
     try:
         from tqdm import tqdm
         it = tqdm(cases, desc="planning", unit="plan", file=sys.stderr)
     except ImportError:
         it = cases
     for label, st, w in it:
-        t0 = time.perf_counter()
-        p = plan(st, (0.0, 0.0), w, params)
-        dt = time.perf_counter() - t0
+        reps = []
+        for _ in range(REPEATS):
+            t0 = time.perf_counter()
+            p = plan(st, (0.0, 0.0), w, params)
+            reps.append(time.perf_counter() - t0)
+        dt = float(np.median(reps))
+        kinds_in_order.append((p.kind, p.n_curves, p.evaluations))
         times.append(dt)
         evals.append(p.evaluations)
         kinds[p.kind] += 1
@@ -43,7 +53,8 @@ def main() -> None:
         per_label[label].append((p.kind, p.n_curves, dt))
     t = np.array(times) * 1e3
     print(f"\nplanner benchmark: {len(cases)} hand-off states (300 paper-like + "
-          f"{len(cases) - 300} hard), one process, one core")
+          f"{len(cases) - 300} hard), one process, one core; per state the median of "
+          f"{REPEATS} runs")
     print(f"  solve time  median {np.median(t):.2f} ms   p95 {np.percentile(t, 95):.2f} ms   "
           f"max {t.max():.2f} ms   mean {t.mean():.2f} ms   (targets 5 / 50 / 300 ms)")
     print(f"  evaluations median {np.median(evals):.0f}   p95 {np.percentile(evals, 95):.0f}   "
@@ -56,6 +67,26 @@ def main() -> None:
         kc = collections.Counter(r[0] for r in rows)
         print(f"  {label:13s} n={len(rows):3d} median {np.median(lt):6.2f} ms  "
               f"max {lt.max():7.2f} ms  " + ", ".join(f"{k} {v}" for k, v in kc.items()))
+    # the same corpus once more through NLopt's Python wrapper (same plans, slower)
+    from foilpath.guidance import planner as planner_mod
+    planner_mod.USE_NATIVE = False
+    same = 0
+    t_wrap = []
+    for (label, st, w), kind_nc in zip(cases, kinds_in_order, strict=True):
+        t0 = time.perf_counter()
+        p = plan(st, (0.0, 0.0), w, params)
+        t_wrap.append(time.perf_counter() - t0)
+        if (p.kind, p.n_curves, p.evaluations) == kind_nc:
+            same += 1
+        else:
+            print(f"  differs: {label} state {st} ({1e3 * t_wrap[-1]:.1f} ms, "
+                  f"timed_out={p.timed_out}): wrapper {p.kind}/{p.evaluations} evaluations, "
+                  f"compiled {kind_nc[0]}/{kind_nc[2]}", file=sys.stderr)
+    planner_mod.USE_NATIVE = None
+    tw = np.array(t_wrap) * 1e3
+    print(f"  through NLopt's Python wrapper instead (1 run): median {np.median(tw):.2f} ms, "
+          f"p95 {np.percentile(tw, 95):.2f} ms; same plan for {same}/{len(cases)} states; "
+          f"compiled-callback route {np.median(tw) / np.median(t):.2f}x faster at the median")
     mc = per_label["paper-mc"]
     ok = sum(1 for r in mc if r[0] == "bezier") / len(mc)
     print(f"  valid Bézier plans on the paper-like states (positive margin): {100 * ok:.1f}% "

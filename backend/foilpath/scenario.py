@@ -133,6 +133,7 @@ class PlannerSpec(_Model):
     circle_radius_m: float | None = Field(None, gt=1.0, le=5000.0)
     max_curves: int | None = Field(None, ge=1, le=6)
     high_wind_factor: float | None = Field(None, gt=0.1, lt=1.0)
+    grouped_rate_constraints: bool | None = None
 
 
 class GuidanceSpec(_Model):

@@ -152,3 +152,27 @@ def test_paper_nominal_in_feet_reads_as_documented():
     assert sc.handoff.east_m == pytest.approx(350 * FT)
     assert sc.handoff.altitude_m == pytest.approx(500 * FT)
     assert sc.wind.speed_mps == pytest.approx(10 * FT) and sc.wind.from_deg == 180.0
+
+
+@pytest.mark.parametrize("state,wind", [
+    # hand-offs of the bench-plan corpus (seed 20140501) that the single max-rate
+    # constraint missed: close to the target with 80-130 m of altitude to burn
+    (GuidanceState(-56.32332261621674, -16.773778058375825, 152.4, 1.3618548523262426),
+     (-0.11180138932181771, -0.4822917691433058)),
+    (GuidanceState(-23.515683277396008, 82.60812899147977, 152.4, -1.5164203090817976),
+     (-1.1551539621361369, 1.155329025344503)),
+    (GuidanceState(98.20068371123112, -15.97164937958209, 152.4, 4.006161912312573),
+     (-5.521844146473538, 2.9684365786456537)),
+])
+def test_grouped_rate_constraints_find_detours_the_single_max_misses(state, wind):
+    """One yaw-rate constraint per third of each curve (PlannerConfig default) gives
+    COBYLA a usable linear model where one constraint on max |ψ̇| does not; the plan
+    found still meets the paper's bound when re-checked independently."""
+    single = plan(state, (0.0, 0.0), wind, PARAMS,
+                  PlannerConfig(grouped_rate_constraints=False))
+    grouped = plan(state, (0.0, 0.0), wind, PARAMS, PlannerConfig())
+    assert single.kind == "circle"
+    assert grouped.kind == "bezier" and grouped.n_curves >= 2
+    assert grouped.predicted_miss_m < PlannerConfig().z_r_m
+    rate, z_t, _ = recheck(grouped, state, np.asarray(wind), PARAMS, PlannerConfig())
+    assert rate < 1.1 * PARAMS.yaw_rate_max_rad_s and abs(z_t) < 3.5

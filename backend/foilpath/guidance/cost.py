@@ -36,10 +36,13 @@ OUT_SIZE = 8
 """Length of the fixed part of ``out``; an ``out`` of OUT_SIZE + nc·RATE_GROUPS also
 receives the maximum yaw rate of each group (see :data:`RATE_GROUPS`)."""
 RATE_GROUPS = 3
-"""Yaw-rate groups per curve: the first and second half of each curve's samples (the
-final approach joins the last).  The optimiser gets one constraint per group instead of
-one on the overall maximum, so its linear models see which part of the path turns too
-fast."""
+"""Yaw-rate groups per curve: each curve's samples in thirds (the final approach joins
+the last group).  The optimiser gets one constraint per group instead of one on the
+overall maximum, so its linear models see which part of the path turns too fast — a
+single max switches between distant samples from one point to the next, and COBYLA's
+linear model of it is poor.  Measured with ``make bench-plan`` (valid Bézier plans on
+the 300 paper-like states): one constraint 88.7 %, 1 group per curve 96.3 %, 2: 97.0 %,
+3: 98.0 %, 4 and 6: 98.0 %."""
 
 # columns of the path table
 COL_T = 0

@@ -75,6 +75,10 @@ class PlannerConfig:
         Largest number of chained curves tried (paper: 3).
     high_wind_factor : float
         Wind above V_ss is planned at this fraction of V_ss (Sec. II.E: 0.95).
+    grouped_rate_constraints : bool
+        Give COBYLA one yaw-rate constraint per third of each curve
+        (``cost.RATE_GROUPS``) rather than the paper's single max |ψ̇| < ψ̇_max; the
+        accepted plans satisfy the same bound either way, more are found this way.
     """
 
     n_per_curve: int = 50
@@ -92,6 +96,7 @@ class PlannerConfig:
     circle_radius_m: float = 150 * 0.3048
     max_curves: int = 3
     high_wind_factor: float = 0.95
+    grouped_rate_constraints: bool = True
 
 
 @dataclass(frozen=True)

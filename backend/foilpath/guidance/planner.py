@@ -30,8 +30,11 @@ from .plan import Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
 
 N_FINAL_APPROACH = 10
 """Samples on the straight final approach FAP → target."""
-GROUPED_RATES = True
-"""One yaw-rate constraint per rate group (cost.RATE_GROUPS) instead of one on the max."""
+
+USE_NATIVE: bool | None = None
+"""COBYLA route: None picks the compiled callbacks (:mod:`.native`) when NLopt's C API
+is bound, False forces NLopt's Python wrapper (same plans; ``make bench-plan`` times
+both)."""
 
 _WARM = []
 
@@ -144,7 +147,7 @@ class _Evaluator:
         cfg = prob.config
         self.n_per = n_per or cfg.n_per_curve
         self.path = np.zeros((K.path_rows(nc, self.n_per, N_FINAL_APPROACH), 5))
-        self.n_groups = nc * K.RATE_GROUPS if GROUPED_RATES else 0
+        self.n_groups = nc * K.RATE_GROUPS if cfg.grouped_rate_constraints else 0
         self.out = np.zeros(K.OUT_SIZE + nc * K.RATE_GROUPS)
         self.last_x = b""
         self.last_vals = (math.inf, math.inf, math.inf)
@@ -363,7 +366,7 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
     cap = max_evals or cfg.max_evals
     max_time = max(min(cfg.attempt_time_cap_s, time_left), 1e-3)
     if use_native is None:
-        use_native = native.available()
+        use_native = native.available() if USE_NATIVE is None else USE_NATIVE
     t0 = time.perf_counter()
     if use_native:
         code, ev.evals, best_x = native.cobyla(
