@@ -8,7 +8,10 @@ target then straight into the wind, or a labelled fallback (Dubins / circle, Sec
 The optimiser is NLopt's COBYLA (``LN_COBYLA``).  Each attempt stops on a relative cost
 tolerance, on an absolute criterion (a feasible point with z_miss below
 ``config.ftol_abs_m``), or on the evaluation cap; a wall-clock cap per attempt and per
-call are last guards only and are recorded in the result when they fire.
+call are last guards only and are recorded in the result when they fire.  Attempts run
+through NLopt's C API with compiled callbacks (:mod:`.native`) when it is bound, else
+through NLopt's Python wrapper; both visit the same points.  COBYLA sees one yaw-rate
+constraint per third of each curve (``PlannerConfig.grouped_rate_constraints``).
 """
 
 from __future__ import annotations
