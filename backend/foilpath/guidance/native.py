@@ -32,12 +32,13 @@ from . import cost as K
 
 # ---------------------------------------------------------------- the C API
 _LIB = None
+_LN_COBYLA = -1  # NLopt's enum value, read from the wrapper at binding time
 _BOUND: list[bool] = []
 _DBL_P = ctypes.POINTER(ctypes.c_double)
 
 
 def _bind():
-    global _LIB
+    global _LIB, _LN_COBYLA
     if _BOUND:
         return _BOUND[0]
     try:
@@ -64,6 +65,7 @@ def _bind():
             fn.restype = res
             fn.argtypes = args
         _LIB = lib
+        _LN_COBYLA = int(nlopt.LN_COBYLA)
         _BOUND.append(True)
     except (ImportError, AttributeError, OSError):
         _BOUND.append(False)
@@ -147,7 +149,7 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
     dx = np.ascontiguousarray(step, dtype=np.float64)
     tol = np.full(m, con_tol)
     fval = ctypes.c_double(0.0)
-    opt = lib.nlopt_create(25, nx)  # NLOPT_LN_COBYLA
+    opt = lib.nlopt_create(_LN_COBYLA, nx)
     if not opt:
         raise MemoryError("nlopt_create failed")
     try:
