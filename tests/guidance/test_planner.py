@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from foilpath.geometry import bezier
 from foilpath.guidance.plan import GuidanceState, PlannerConfig
@@ -176,3 +178,23 @@ def test_grouped_rate_constraints_find_detours_the_single_max_misses(state, wind
     assert grouped.predicted_miss_m < PlannerConfig().z_r_m
     rate, z_t, _ = recheck(grouped, state, np.asarray(wind), PARAMS, PlannerConfig())
     assert rate < 1.1 * PARAMS.yaw_rate_max_rad_s and abs(z_t) < 3.5
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.floats(-2000, 2000), e=st.floats(-2000, 2000), h=st.floats(0.0, 2000.0),
+       hdg=st.floats(-10.0, 10.0), ws=st.floats(0.0, 1.5), wf=st.floats(-math.pi, math.pi))
+def test_planner_never_raises_and_returns_a_labelled_plan(n, e, h, hdg, ws, wf):
+    """Any finite hand-off (wind up to 1.5 V_ss): a plan of a known kind, within the
+    whole-call budget, and a Bézier plan only when it meets its constraints."""
+    cfg = PlannerConfig()
+    v = PARAMS.v_ss_mps
+    wind = (ws * v * math.cos(wf), ws * v * math.sin(wf))
+    p = plan(GuidanceState(n, e, h, hdg), (0.0, 0.0), wind, PARAMS, cfg)
+    assert p.kind in ("bezier", "circle", "dubins")
+    assert p.evaluations <= cfg.max_total_evals
+    assert p.solve_time_s < cfg.total_time_cap_s + 1.0
+    # (a hand-off already on the ground gets a one-sample path)
+    assert len(p.path.t_s) >= 1 and np.all(np.isfinite(p.path.north_m))
+    if p.kind == "bezier":
+        assert p.predicted_miss_m < cfg.z_r_m
+        assert p.max_yaw_rate_rad_s < PARAMS.yaw_rate_max_rad_s
