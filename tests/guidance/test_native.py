@@ -73,3 +73,23 @@ def test_wrap_pi_range_and_equivalence(a):
     assert -math.pi <= w < math.pi
     assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
     assert math.isclose(math.sin(w), math.sin(a), abs_tol=1e-9)
+
+
+def test_native_refuses_mismatched_sizes():
+    """The callbacks index raw memory: wrong sizes are refused before NLopt starts."""
+    prob = P.make_problem(GuidanceState(-300.0, 100.0, 152.4, 0.0), (0.0, 0.0), (3.0, 0.0),
+                          PARAMS, PlannerConfig(), None)
+    ev = P._Evaluator(prob, 2)
+    lb, ub, step = P._bounds(prob, 2)
+    kw = dict(nc=2, n_per=ev.n_per, n_fa=P.N_FINAL_APPROACH, geo=ev.geo, scal=ev.scal,
+              heights=ev.heights, out=ev.out, rate_limit=0.76, ftol_abs=0.05,
+              ftol_rel=1e-6, max_evals=10, max_time_s=1.0)
+    x0 = np.array([20.0, 20.0, 20.0, 20.0, -100.0, 50.0, 1.0])
+    with pytest.raises(ValueError, match="path"):
+        native.cobyla(x0, lb, ub, step, path=np.zeros((5, 5)), **kw)
+    with pytest.raises(ValueError, match="x0"):
+        native.cobyla(x0[:5], lb[:5], ub[:5], step[:5], path=ev.path, **kw)
+    with pytest.raises(ValueError, match="n_groups"):
+        native.cobyla(x0, lb, ub, step, path=ev.path, n_groups=5, **kw)
+    code, n, _ = native.cobyla(x0, lb, ub, step, path=ev.path, n_groups=6, **kw)
+    assert n == 10 and code == 5  # NLOPT_MAXEVAL_REACHED

@@ -125,9 +125,18 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
     lib = _LIB
     nx = int(x0.size)
     arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (geo, scal, heights)]
+    # the callbacks index raw memory without bounds checks: check every size here
     for a in (path, out):
         if not (a.flags.c_contiguous and a.dtype == np.float64):
             raise ValueError("path and out must be C-contiguous float64 arrays")
+    if nx != 5 * (nc - 1) + 2 or nc < 1:
+        raise ValueError(f"x0 has {nx} entries; {nc} curves take {5 * (nc - 1) + 2}")
+    if path.shape != (K.path_rows(nc, n_per, n_fa), 5):
+        raise ValueError(f"path must have shape ({K.path_rows(nc, n_per, n_fa)}, 5)")
+    if arrays[0].shape != (6, 2) or arrays[1].size != K.N_SCAL or arrays[2].ndim != 2:
+        raise ValueError("geo must be (6, 2), scal (N_SCAL,), heights 2-D")
+    if min(lb.size, ub.size, step.size) != nx:
+        raise ValueError("bounds and step must have one entry per variable")
     st = np.zeros(K.state_size(nx))
     st[K.ST_BEST_COST] = math.inf
     st[K.ST_FTOL_ABS] = ftol_abs
@@ -137,8 +146,8 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
     hdr[K.I_HROWS], hdr[K.I_HCOLS] = arrays[2].shape
     hdr[K.I_PROWS] = path.shape[0]
     hdr[K.I_NGROUPS] = n_groups
-    if out.size < K.OUT_SIZE + n_groups:
-        raise ValueError("out is too short for the rate groups")
+    if out.size < K.OUT_SIZE + n_groups or (n_groups and n_groups != nc * K.RATE_GROUPS):
+        raise ValueError(f"n_groups must be 0 or {nc * K.RATE_GROUPS}, with out long enough")
     m = n_groups + 1 if n_groups else 2
     for slot, a in zip((K.I_GEO, K.I_SCAL, K.I_HEIGHTS, K.I_PATH, K.I_OUT, K.I_STATE),
                        (arrays[0], arrays[1], arrays[2], path, out, st), strict=True):
