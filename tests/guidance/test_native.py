@@ -93,3 +93,23 @@ def test_native_refuses_mismatched_sizes():
         native.cobyla(x0, lb, ub, step, path=ev.path, n_groups=5, **kw)
     code, n, _ = native.cobyla(x0, lb, ub, step, path=ev.path, n_groups=6, **kw)
     assert n == 10 and code == 5  # NLOPT_MAXEVAL_REACHED
+
+
+@settings(max_examples=150, deadline=None)
+@given(nc=st.integers(1, 3), seed=st.integers(0, 2**32 - 1))
+def test_rate_groups_partition_the_max_rate(nc, seed):
+    """The per-group maxima (one constraint each) cover every sample: their largest is
+    the kernel's overall max |ψ̇|, so feasible for all groups ⇔ feasible for the max."""
+    rng = np.random.default_rng(seed)
+    state = GuidanceState(*rng.uniform(-300, 300, 2), rng.uniform(20, 300),
+                          rng.uniform(-math.pi, math.pi))
+    prob = P.make_problem(state, (0.0, 0.0), tuple(rng.uniform(-6, 6, 2)), PARAMS,
+                          PlannerConfig(), None)
+    ev = P._Evaluator(prob, nc)
+    lb, ub, _ = P._bounds(prob, nc)
+    x = rng.uniform(lb, ub)
+    x[:2 * nc] = rng.uniform(0.0, 200.0, 2 * nc)
+    out = ev.evaluate(x)
+    groups = out[K.OUT_SIZE:K.OUT_SIZE + nc * K.RATE_GROUPS]
+    assert np.all(groups >= 0.0)
+    assert groups.max() == out[K.OUT_MAX_RATE]

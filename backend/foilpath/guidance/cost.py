@@ -367,6 +367,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         turn = 0.0
         if k == 0:
             dpsi = _angle_between(air_n[0], air_e[0], psi0_n, psi0_e, v_air)
+            rate = 0.0
             if dpsi > 1e-9:
                 rate = dpsi / (0.5 * dt_k) if dt_k > 1e-9 else 1e3
                 if rate > max_rate:
