@@ -134,6 +134,7 @@ class PlannerSpec(_Model):
     max_curves: int | None = Field(None, ge=1, le=6)
     high_wind_factor: float | None = Field(None, gt=0.1, lt=1.0)
     grouped_rate_constraints: bool | None = None
+    fap_aware_fallback: bool | None = None
 
 
 class GuidanceSpec(_Model):

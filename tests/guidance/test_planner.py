@@ -1,6 +1,7 @@
 """Bézier planner: accepted plans re-checked independently, the paper's nominal case,
 fallback selection, warm start, determinism (Fowler & Rogers 2014, Sec. II)."""
 
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -198,3 +199,21 @@ def test_planner_never_raises_and_returns_a_labelled_plan(n, e, h, hdg, ws, wf):
     if p.kind == "bezier":
         assert p.predicted_miss_m < cfg.z_r_m
         assert p.max_yaw_rate_rad_s < PARAMS.yaw_rate_max_rad_s
+
+
+def test_fap_aware_fallback_flies_dubins_when_too_low_for_the_fap():
+    """``paper-nominal-1000ft-upwind``: Eq. 12 (straight glide to the target) is positive,
+    so the paper's rule circles; the path via the FAP and the final approach into the
+    wind is out of reach, and with ``fap_aware_fallback`` the planner says so and flies
+    the Dubins path instead."""
+    setup = build(load_scenario("paper-nominal-1000ft-upwind"))
+    args = (setup.state, setup.target_ne, setup.wind_ne, setup.kinematics)
+    paper = plan(*args, dataclasses.replace(setup.planner, fap_aware_fallback=False))
+    aware = plan(*args, dataclasses.replace(setup.planner, fap_aware_fallback=True))
+    assert paper.kind == "circle" and paper.altitude_margin_m > 0
+    assert aware.kind == "dubins" and aware.altitude_margin_m > 0
+    assert "via the FAP" in aware.reason
+    # a state with height to spare keeps the paper's answer either way
+    st_high = GuidanceState(10.0, -5.0, 1500.0, 0.0)
+    p = plan(st_high, (0.0, 0.0), (2.0, 1.0), PARAMS, PlannerConfig(fap_aware_fallback=True))
+    assert p.kind in ("circle", "bezier")

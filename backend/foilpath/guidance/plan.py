@@ -79,6 +79,12 @@ class PlannerConfig:
         Give COBYLA one yaw-rate constraint per third of each curve
         (``cost.RATE_GROUPS``) rather than the paper's single max |ψ̇| < ψ̇_max; the
         accepted plans satisfy the same bound either way, more are found this way.
+    fap_aware_fallback : bool
+        Off (the paper's rule, Sec. II.D): with no Bézier path, a positive Eq. 12 margin
+        means the circle.  On: when the margin is positive but the vehicle is too low to
+        glide to the FAP and fly the final approach (Eq. 12 with the FAP as the target,
+        less the final approach's sink), the Dubins path instead — circling then only
+        loses height.  Measured on paper-flat campaigns: docs/benchmarks.md.
     """
 
     n_per_curve: int = 50
@@ -97,6 +103,7 @@ class PlannerConfig:
     max_curves: int = 3
     high_wind_factor: float = 0.95
     grouped_rate_constraints: bool = True
+    fap_aware_fallback: bool = False
 
 
 @dataclass(frozen=True)

@@ -525,9 +525,17 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     if quick:
         return None
     margin = margin_now()
-    if margin < 0.0:
+    short_for_fap = False
+    if margin >= 0.0 and cfg.fap_aware_fallback:
+        # Eq. 12 glides straight to the target; a Bézier plan must reach the FAP and fly
+        # the final approach into the wind: too low for that, circling only loses height
+        fa_len = float(np.hypot(*(prob.target - prob.fap)))
+        m_fap = altitude_margin(state, prob.fap, prob.wind, params)
+        short_for_fap = m_fap - params.v_z_mps * fa_len / prob.final_speed_mps < 0.0
+    if margin < 0.0 or short_for_fap:
         fb = dubins_fallback(state, prob.target, wind_ne, params, cfg, terrain)
-        why = "no Bézier path and negative altitude margin"
+        why = ("no Bézier path and negative altitude margin" if margin < 0.0 else
+               "no Bézier path; positive altitude margin but too low to fly via the FAP")
     else:
         fb = circle_fallback(state, prob.target, wind_ne, params, cfg, terrain)
         why = "no Bézier path and positive altitude margin"
