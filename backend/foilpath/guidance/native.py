@@ -4,9 +4,10 @@ The PyPI ``nlopt`` wheel exports NLopt's C API from its extension module.  Here 
 library is opened with :mod:`ctypes` and handed two numba ``cfunc`` callbacks — the
 objective and the inequality constraints of the planner (Fowler & Rogers 2014,
 Eqs. 9-11; the yaw-rate constraint, one per rate group or one on the maximum, and
-terrain clearance) — so an optimiser attempt runs entirely in C and machine code.  Through the Python wrapper each evaluation pays two
-Python calls, array conversions and a cache look-up (6-20 µs, as much as the kernel of a
-one-curve candidate); here it pays nothing beyond the kernel.
+terrain clearance) — so an optimiser attempt runs entirely in C and machine code.
+Through the Python wrapper each evaluation pays two Python calls, array conversions and
+a cache look-up (6-20 µs, as much as the kernel of a one-curve candidate); here it pays
+nothing beyond the kernel.
 
 The callbacks do exactly what :class:`foilpath.guidance.planner._Evaluator` does through
 the wrapper — one kernel evaluation per distinct point, the best feasible point kept,
