@@ -16,7 +16,12 @@ from foilpath.guidance.plan import GuidanceState, PlannerConfig
 from foilpath.scenario import build, load_scenario, reference_kinematics
 
 PARAMS = reference_kinematics()
-pytestmark = pytest.mark.skipif(not native.available(), reason="NLopt C API not bound")
+
+
+def test_pinned_nlopt_wheel_exports_the_c_api():
+    """The pinned ``nlopt`` wheel exports NLopt's C API, so the planner runs the compiled
+    route (the wrapper route below is its fallback and its cross-check)."""
+    assert native.available()
 
 
 @pytest.mark.parametrize("nc,state,wind", [

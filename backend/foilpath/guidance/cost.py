@@ -472,13 +472,26 @@ def _f64_ptr(typingctx, addr):
     return sig, codegen
 
 
+def new_state(nx: int, rate_limit: float, ftol_abs: float) -> np.ndarray:
+    """A fresh ``state`` array for one optimiser attempt (see the ST_* layout)."""
+    st = np.zeros(state_size(nx))
+    st[ST_BEST_COST] = math.inf
+    st[ST_FTOL_ABS] = ftol_abs
+    st[ST_RATE_LIMIT] = rate_limit
+    return st
+
+
 @nb.njit(cache=True)
-def _point(n, x_ptr, hdr_ptr):
-    """Evaluate the point once (cached by value); returns (cost, c_rate, c_clear)."""
-    hdr = nb.carray(hdr_ptr, N_HDR)
-    nx = hdr[I_NX]
-    st = nb.carray(_f64_ptr(hdr[I_STATE]), ST_LAST_X + 2 * nx)
-    x = nb.carray(x_ptr, n)
+def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st):
+    """What the optimiser's callbacks need at ``x``: (cost, c_rate, c_clear).
+
+    The kernel runs once per distinct point (NLopt's COBYLA asks for the objective and
+    then the constraints at the same x; the last point is kept in ``st``), the evaluation
+    count and the best feasible point are kept in ``st``, and ``st[ST_ABS]`` is set once a
+    feasible point misses by less than ``st[ST_FTOL_ABS]``.  Both optimiser routes (the
+    compiled callbacks below and the Python wrapper in the planner) call this.
+    """
+    n = x.shape[0]
     same = st[ST_HAS_LAST] > 0.0
     if same:
         for i in range(n):
@@ -487,12 +500,7 @@ def _point(n, x_ptr, hdr_ptr):
                 break
     if same:
         return st[ST_LAST_VALS], st[ST_LAST_VALS + 1], st[ST_LAST_VALS + 2]
-    geo = nb.carray(_f64_ptr(hdr[I_GEO]), (6, 2))
-    scal = nb.carray(_f64_ptr(hdr[I_SCAL]), N_SCAL)
-    heights = nb.carray(_f64_ptr(hdr[I_HEIGHTS]), (hdr[I_HROWS], hdr[I_HCOLS]))
-    path = nb.carray(_f64_ptr(hdr[I_PATH]), (hdr[I_PROWS], 5))
-    out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE + hdr[I_NGROUPS])
-    evaluate_packed(x, hdr[I_NC], hdr[I_NPER], hdr[I_NFA], geo, scal, heights, path, out)
+    evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out)
     st[ST_EVALS] += 1.0
     c_rate = out[OUT_MAX_RATE] - st[ST_RATE_LIMIT] + 10.0 * out[OUT_WIND_INFEASIBLE]
     c_clear = -out[OUT_MIN_MARGIN]
@@ -507,10 +515,38 @@ def _point(n, x_ptr, hdr_ptr):
         st[ST_BEST_COST] = cost
         st[ST_HAVE_BEST] = 1.0
         for i in range(n):
-            st[ST_LAST_X + nx + i] = x[i]
+            st[ST_LAST_X + n + i] = x[i]
         if out[OUT_ZMISS] < st[ST_FTOL_ABS]:
             st[ST_ABS] = 1.0
     return cost, c_rate, c_clear
+
+
+@nb.njit(cache=True)
+def point_constraints(out, st, n_groups, c_rate, c_clear, res):
+    """Fill NLopt's constraint vector ``res`` for the point just given to
+    :func:`point_values` (``out`` holds its kernel outputs): one yaw-rate constraint per
+    rate group (or one on the maximum when ``n_groups`` is 0), then terrain clearance."""
+    if n_groups == 0:
+        res[0] = c_rate
+    else:
+        bad = 10.0 * out[OUT_WIND_INFEASIBLE]
+        for g in range(n_groups):
+            res[g] = out[OUT_SIZE + g] - st[ST_RATE_LIMIT] + bad
+    res[res.shape[0] - 1] = c_clear
+
+
+@nb.njit(cache=True)
+def _views(hdr_ptr):
+    """The arrays behind the callbacks' header pointer (sizes and addresses)."""
+    hdr = nb.carray(hdr_ptr, N_HDR)
+    nx = hdr[I_NX]
+    st = nb.carray(_f64_ptr(hdr[I_STATE]), ST_LAST_X + 2 * nx)
+    geo = nb.carray(_f64_ptr(hdr[I_GEO]), (6, 2))
+    scal = nb.carray(_f64_ptr(hdr[I_SCAL]), N_SCAL)
+    heights = nb.carray(_f64_ptr(hdr[I_HEIGHTS]), (hdr[I_HROWS], hdr[I_HCOLS]))
+    path = nb.carray(_f64_ptr(hdr[I_PATH]), (hdr[I_PROWS], 5))
+    out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE + hdr[I_NGROUPS])
+    return hdr, st, geo, scal, heights, path, out
 
 
 _OBJ_SIG = types.float64(types.uint32, types.CPointer(types.float64),
@@ -521,29 +557,21 @@ _CON_SIG = types.void(types.uint32, types.CPointer(types.float64), types.uint32,
 
 
 @nb.cfunc(_OBJ_SIG, cache=True)
-def objective_cfunc(n, x, grad, hdr):
-    cost, _, _ = _point(n, x, hdr)
-    st = nb.carray(_f64_ptr(nb.carray(hdr, N_HDR)[I_STATE]), ST_LAST_X)
+def objective_cfunc(n, x, grad, hdr_ptr):
+    hdr, st, geo, scal, heights, path, out = _views(hdr_ptr)
+    cost, _, _ = point_values(nb.carray(x, n), hdr[I_NC], hdr[I_NPER], hdr[I_NFA], geo, scal,
+                              heights, path, out, st)
     if st[ST_ABS] > 0.0:
         return STOP_SIGNAL
     return cost
 
 
 @nb.cfunc(_CON_SIG, cache=True)
-def constraints_cfunc(m, result, n, x, grad, hdr):
-    _, c_rate, c_clear = _point(n, x, hdr)
-    res = nb.carray(result, m)
-    h = nb.carray(hdr, N_HDR)
-    ng = h[I_NGROUPS]
-    if ng == 0:
-        res[0] = c_rate
-    else:  # the point just evaluated (or the cached one) is x: ``out`` holds its groups
-        out = nb.carray(_f64_ptr(h[I_OUT]), OUT_SIZE + ng)
-        st = nb.carray(_f64_ptr(h[I_STATE]), ST_LAST_X)
-        bad = 10.0 * out[OUT_WIND_INFEASIBLE]
-        for g in range(ng):
-            res[g] = out[OUT_SIZE + g] - st[ST_RATE_LIMIT] + bad
-    res[m - 1] = c_clear
+def constraints_cfunc(m, result, n, x, grad, hdr_ptr):
+    hdr, st, geo, scal, heights, path, out = _views(hdr_ptr)
+    _, c_rate, c_clear = point_values(nb.carray(x, n), hdr[I_NC], hdr[I_NPER], hdr[I_NFA],
+                                      geo, scal, heights, path, out, st)
+    point_constraints(out, st, hdr[I_NGROUPS], c_rate, c_clear, nb.carray(result, m))
 
 
 def path_rows(nc: int, n_per: int, n_fa: int) -> int:

@@ -9,10 +9,11 @@ Through the Python wrapper each evaluation pays two Python calls, array conversi
 a cache look-up (6-20 µs, as much as the kernel of a one-curve candidate); here it pays
 nothing beyond the kernel.
 
-The callbacks do exactly what :class:`foilpath.guidance.planner._Evaluator` does through
-the wrapper — one kernel evaluation per distinct point, the best feasible point kept,
-the absolute stop once a feasible point misses by less than ``ftol_abs`` — so both
-routes visit the same points and return the same plan, bit for bit (tested).  The
+The callbacks and the planner's Python-wrapper route call the same compiled core
+(:func:`foilpath.guidance.cost.point_values` / ``point_constraints``: one kernel
+evaluation per distinct point, the best feasible point kept, the absolute stop once a
+feasible point misses by less than ``ftol_abs``), so both routes visit the same points
+and return the same plan, bit for bit (tested).  The
 absolute stop is signalled to NLopt through its ``stopval``: the objective reports
 ``STOP_SIGNAL`` at such a point, and COBYLA stops with ``NLOPT_STOPVAL_REACHED`` when a
 feasible point's objective is below ``stopval`` (NLopt ``cobyla.c``, "check for
@@ -25,7 +26,6 @@ Python wrapper when it cannot.
 from __future__ import annotations
 
 import ctypes
-import math
 
 import numpy as np
 
@@ -86,7 +86,7 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
            n_per: int, n_fa: int, geo: np.ndarray, scal: np.ndarray, heights: np.ndarray,
            path: np.ndarray, out: np.ndarray, rate_limit: float, ftol_abs: float,
            ftol_rel: float, max_evals: int, max_time_s: float, n_groups: int = 0,
-           con_tol: float = 1e-9):
+           state: np.ndarray | None = None, con_tol: float = 1e-9):
     """One COBYLA attempt (``LN_COBYLA``) on the planner's cost and constraints.
 
     Parameters
@@ -111,6 +111,10 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
     n_groups : int
         0: one yaw-rate constraint on the maximum; else one per rate group
         (``out`` then has ``OUT_SIZE + n_groups`` entries, see ``cost.RATE_GROUPS``).
+    state : ndarray, optional
+        A fresh ``cost.new_state`` array to run the attempt in (read it afterwards for
+        the counters); one is made when omitted.  Its rate limit and absolute stop are
+        set from ``rate_limit`` and ``ftol_abs``.
 
     Returns
     -------
@@ -138,10 +142,14 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
         raise ValueError("geo must be (6, 2), scal (N_SCAL,), heights 2-D")
     if min(lb.size, ub.size, step.size) != nx:
         raise ValueError("bounds and step must have one entry per variable")
-    st = np.zeros(K.state_size(nx))
-    st[K.ST_BEST_COST] = math.inf
-    st[K.ST_FTOL_ABS] = ftol_abs
-    st[K.ST_RATE_LIMIT] = rate_limit
+    if state is None:
+        st = K.new_state(nx, rate_limit, ftol_abs)
+    else:
+        st = state
+        if (st.shape != (K.state_size(nx),) or st.dtype != np.float64
+                or not st.flags.c_contiguous):
+            raise ValueError(f"state must be a float64 array of {K.state_size(nx)} entries")
+        st[K.ST_RATE_LIMIT], st[K.ST_FTOL_ABS] = rate_limit, ftol_abs
     hdr = np.zeros(K.N_HDR, dtype=np.int64)
     hdr[K.I_NC], hdr[K.I_NPER], hdr[K.I_NFA], hdr[K.I_NX] = nc, n_per, n_fa, nx
     hdr[K.I_HROWS], hdr[K.I_HCOLS] = arrays[2].shape

@@ -141,8 +141,9 @@ def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicPara
 
 
 class _Evaluator:
-    """Wraps the compiled kernel for NLopt: objective + two inequality constraints
-    evaluated once per point, the best feasible point tracked."""
+    """The compiled kernel's arguments for one candidate family (problem, N_C), and the
+    state of one optimiser attempt through NLopt's Python wrapper (the same compiled
+    core as the native route: :func:`cost.point_values`)."""
 
     def __init__(self, prob: PlanningProblem, nc: int, n_per: int | None = None):
         self.prob = prob
@@ -152,12 +153,6 @@ class _Evaluator:
         self.path = np.zeros((K.path_rows(nc, self.n_per, N_FINAL_APPROACH), 5))
         self.n_groups = nc * K.RATE_GROUPS if cfg.grouped_rate_constraints else 0
         self.out = np.zeros(K.OUT_SIZE + nc * K.RATE_GROUPS)
-        self.last_x = b""
-        self.last_vals = (math.inf, math.inf, math.inf)
-        self.evals = 0
-        self.best_cost = math.inf
-        self.best_x = None
-        self.abs_stop = False
         hf = prob.terrain
         prm = prob.params
         self.geo = np.array([prob.start, prob.course_unit, prob.fap, prob.downwind_unit,
@@ -172,6 +167,7 @@ class _Evaluator:
         self.scal = scal
         self.heights = heights
         self.rate_limit = prob.params.yaw_rate_max_rad_s * (1.0 - 1e-3)
+        self.state = K.new_state(bezier.n_variables(nc), self.rate_limit, cfg.ftol_abs_m)
 
     def evaluate(self, x: np.ndarray, headings: bool = False) -> np.ndarray:
         """Kernel outputs at ``x``; ``headings`` also fills the path's heading column."""
@@ -181,44 +177,32 @@ class _Evaluator:
         self.scal[K.S_HEADINGS] = 0.0
         return self.out
 
-    def constraints(self, out: np.ndarray) -> tuple[float, float]:
-        c_rate = out[K.OUT_MAX_RATE] - self.rate_limit + 10.0 * out[K.OUT_WIND_INFEASIBLE]
-        c_clear = -out[K.OUT_MIN_MARGIN]
-        return c_rate, c_clear
-
-    def _at(self, x) -> tuple[float, float, float]:
-        """(cost, c_rate, c_clear) at x; NLopt's COBYLA asks for the objective and then the
-        constraints at the same point, so each point is evaluated once (compared by bytes:
-        cheaper than numpy comparisons at this size)."""
-        key = x.tobytes()
-        if key != self.last_x:
-            out = self.evaluate(x)
-            self.evals += 1
-            self.last_x = key
-            c1, c2 = self.constraints(out)
-            cost = float(out[K.OUT_COST])
-            self.last_vals = (cost, c1, c2)
-            if c1 <= 0.0 and c2 <= 0.0 and cost < self.best_cost:
-                self.best_cost = cost
-                self.best_x = x.copy()
-                if out[K.OUT_ZMISS] < self.prob.config.ftol_abs_m:
-                    self.abs_stop = True
-        return self.last_vals
+    def _values(self, x):
+        return K.point_values(x, self.nc, self.n_per, N_FINAL_APPROACH, self.geo, self.scal,
+                              self.heights, self.path, self.out, self.state)
 
     def objective(self, x, grad):
-        cost = self._at(x)[0]
-        if self.abs_stop:
+        cost = self._values(x)[0]
+        if self.state[K.ST_ABS] > 0.0:
             raise nlopt.ForcedStop
         return cost
 
     def mconstraint(self, result, x, grad):
-        _, c_rate, c_clear = self._at(x)
-        if self.n_groups:
-            bad = 10.0 * self.out[K.OUT_WIND_INFEASIBLE]
-            result[:-1] = self.out[K.OUT_SIZE:K.OUT_SIZE + self.n_groups] - self.rate_limit + bad
-        else:
-            result[0] = c_rate
-        result[-1] = c_clear
+        _, c_rate, c_clear = self._values(x)
+        K.point_constraints(self.out, self.state, self.n_groups, c_rate, c_clear, result)
+
+    @property
+    def evals(self) -> int:
+        """Distinct points evaluated in the attempt."""
+        return int(self.state[K.ST_EVALS])
+
+    @property
+    def best_x(self) -> np.ndarray | None:
+        """Best feasible point of the attempt, None if none was feasible."""
+        if self.state[K.ST_HAVE_BEST] <= 0.0:
+            return None
+        nx = bezier.n_variables(self.nc)
+        return self.state[K.ST_LAST_X + nx:K.ST_LAST_X + 2 * nx].copy()
 
 
 def _bounds(prob: PlanningProblem, nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -372,12 +356,11 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
         use_native = native.available() if USE_NATIVE is None else USE_NATIVE
     t0 = time.perf_counter()
     if use_native:
-        code, ev.evals, best_x = native.cobyla(
+        code, _, _ = native.cobyla(
             x0, lb, ub, step, nc=nc, n_per=ev.n_per, n_fa=N_FINAL_APPROACH, geo=ev.geo,
             scal=ev.scal, heights=ev.heights, path=ev.path, out=ev.out,
             rate_limit=ev.rate_limit, ftol_abs=cfg.ftol_abs_m, ftol_rel=cfg.ftol_rel,
-            max_evals=cap, max_time_s=max_time, n_groups=ev.n_groups)
-        ev.best_x = best_x
+            max_evals=cap, max_time_s=max_time, n_groups=ev.n_groups, state=ev.state)
         if code < 0:  # roundoff-limited, invalid arguments, out of memory
             code = nlopt.FAILURE
     else:
@@ -401,13 +384,14 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
     elapsed = time.perf_counter() - t0
     timed_out = code == nlopt.MAXTIME_REACHED
     converged = code in _CONVERGED
-    if ev.best_x is not None:
-        out = ev.evaluate(ev.best_x)
+    best_x = ev.best_x
+    if best_x is not None:
+        out = ev.evaluate(best_x)
         zmiss = float(out[K.OUT_ZMISS])
         accepted = converged and zmiss < cfg.z_r_m
         att = Attempt(tier, nc, ev.evals, zmiss, float(out[K.OUT_MAX_RATE]),
                       float(out[K.OUT_MIN_CLEARANCE]), converged, accepted, timed_out, elapsed)
-        return att, ev, ev.best_x
+        return att, ev, best_x
     att = Attempt(tier, nc, ev.evals, math.inf, math.nan, math.nan, converged, False,
                   timed_out, elapsed)
     return att, ev, None
