@@ -291,6 +291,7 @@ class PlannerSpec(_Model):
     yaw_rate_margin: float | None = Field(None, ge=1.0, lt=10.0)
     reach_rule: Literal["eq12", "fap"] | None = None
     best_effort: Literal["closest", "into_wind"] | None = None
+    drop_zone_guesses: bool | None = None
     kinematics: VehicleSpec | None = Field(
         None, description="the planner's kinematic model (the 6DOF plant stays the "
                           "reference vehicle)")

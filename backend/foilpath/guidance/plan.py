@@ -143,6 +143,10 @@ class PlannerConfig:
         ``"closest"`` the wind-aware Dubins path that lands nearest the target (either
         final heading); ``"into_wind"`` the Dubins path with the into-wind final heading
         (lands short, but into the wind).
+    drop_zone_guesses : bool
+        On (Foilpath): after the paper's N_C = 3 tier, the drop-zone pattern guesses of
+        ``planner.energy_guesses`` (downwind leg, base leg, racetrack) are tried before the
+        fallback.  Off: the paper's tiers only (Sec. II.F, Fig. 8).
     """
 
     n_per_curve: int = 50
@@ -166,6 +170,7 @@ class PlannerConfig:
     yaw_rate_margin: float = RATE_MARGIN
     reach_rule: str = "fap"
     best_effort: str = "closest"
+    drop_zone_guesses: bool = True
 
     def __post_init__(self) -> None:
         if not (1.0 <= self.yaw_rate_margin < 10.0):

@@ -568,7 +568,8 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
             # paths cannot either, so the multi-curve tiers are skipped
             return
         yield from multi  # the paper's tiers end here (Sec. II.F, Fig. 8) ...
-        yield from energy_guesses(prob, margin)  # ... extra guesses before the fallback
+        if cfg.drop_zone_guesses:
+            yield from energy_guesses(prob, margin)  # ... extra guesses before the fallback
 
     for tier, nc, x0 in tier_sequence():
         time_left = deadline - time.perf_counter()
