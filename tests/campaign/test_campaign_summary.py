@@ -118,7 +118,8 @@ def test_report_files(tmp_path):
     res = _result()
     doc = write_report([res], tmp_path)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["impacts.png", "runs.csv", "runs.json", "solve_times.png", "summary.json"]
+    assert names == ["impacts.png", "miss_breakdown.png", "runs.csv", "runs.json",
+                     "solve_times.png", "summary.json"]
     assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(json.dumps(doc))
     assert doc["cep90_m"] == pytest.approx(30.2) and doc["campaign"]["name"] == "hand"
     rows = list(csv.DictReader((tmp_path / "runs.csv").open()))

@@ -40,6 +40,17 @@ class RunRecord:
     miss and landing heading (it is counted apart and left out of the CEP);
     ``planner_timed_out`` says a flown planner call stopped on its wall-clock cap.
     ``miss_m`` is the horizontal distance of the impact from the target.
+
+    What explains a miss (docs/campaigns.md, "Miss breakdown"): ``final_plan_kind`` is the
+    kind of the last plan actually flown (``PlanRecord.active_from_s`` finite; a plan made
+    in the last ``replan_lead_s`` before ground contact never flew), e.g. ``bezier2``,
+    ``circle``, ``dubins``, ``drift``, ``spiral``; empty when no plan flew.
+    ``last_replan_reason`` and ``last_replan_height_m`` are the reason of the last flown
+    plan after the initial one and the height above the target's ground, m, of the state
+    it was planned from (the first sample of its path: the state predicted
+    ``replan_lead_s`` ahead); empty / NaN when only the initial plan flew.
+    ``planner_v_ss_mps`` is the run's planner airspeed V_ss, m/s (after the vehicle
+    scatter).
     """
 
     index: int
@@ -66,6 +77,10 @@ class RunRecord:
     planner_times_s: tuple = ()
     wall_time_s: float = 0.0
     error: str | None = None
+    final_plan_kind: str = ""
+    last_replan_reason: str = ""
+    last_replan_height_m: float = math.nan
+    planner_v_ss_mps: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -112,6 +127,10 @@ class RunRecord:
             "terrain_strike": self.terrain_strike, "flight_time_s": _j(self.flight_time_s),
             "timed_out": self.timed_out, "planner_timed_out": self.planner_timed_out,
             "error": self.error,
+            "final_plan_kind": self.final_plan_kind or None,
+            "last_replan": {"reason": self.last_replan_reason or None,
+                            "height_m": _j(self.last_replan_height_m)},
+            "planner_v_ss_mps": _j(self.planner_v_ss_mps),
         }
         if timings:
             doc["planner_time"] = {k: _j(v) for k, v in self.planner_time_stats().items()}
@@ -123,8 +142,17 @@ class RunRecord:
     def from_result(cls, index: int, scenario, result, wall_time_s: float) -> RunRecord:
         """Record of a finished flight (``scenario``: the run's Scenario; ``result``: its
         :class:`~foilpath.sim.results.SimulationResult`)."""
+        flown = [p for p in result.plans if math.isfinite(p.active_from_s)]
+        replans = [p for p in flown if p.reason != "initial"]
+        last = replans[-1] if replans else None
+        # the first path sample is the state the plan was made from
+        start_alt = (np.asarray(last.plan.path.altitude_m, dtype=float) if last is not None
+                     else np.zeros(0))
         return cls(
             **_draw_fields(index, scenario),
+            final_plan_kind=_kind(flown[-1].plan) if flown else "",
+            last_replan_reason=last.reason if last is not None else "",
+            last_replan_height_m=float(start_alt[0]) if start_alt.size else math.nan,
             impact_north_m=float(result.impact_north_m),
             impact_east_m=float(result.impact_east_m),
             miss_m=float(result.miss_distance_m),
@@ -151,14 +179,18 @@ class RunRecord:
 
 
 def _draw_fields(index: int, sc) -> dict:
+    from ..scenario import kinematics_of
+
     h, w = sc.handoff, sc.wind
     return {"index": index, "seed": sc.simulation.seed, "guidance": sc.guidance.method,
             "handoff_north_m": h.north_m, "handoff_east_m": h.east_m,
             "handoff_altitude_m": h.altitude_m, "handoff_heading_deg": h.heading_deg,
-            "wind_speed_mps": w.speed_mps, "wind_from_deg": w.from_deg}
+            "wind_speed_mps": w.speed_mps, "wind_from_deg": w.from_deg,
+            "planner_v_ss_mps": float(kinematics_of(sc).v_ss_mps)}
 
 
 def _kind(plan) -> str:
+    """Plan kind with the number of curves of a Bézier plan: ``bezier1``, ``circle``, …"""
     return f"bezier{plan.n_curves}" if plan.kind == "bezier" else plan.kind
 
 

@@ -1,10 +1,17 @@
 """PNG plots of a campaign (matplotlib, Agg canvas; no pyplot state).
 
 * :func:`plot_impacts` — impact scatter about the target with the target-centred CEP50 /
-  CEP90 circles and the mean-wind arrow (pointing where the wind blows to; Fowler &
-  Rogers 2014, Fig. 18); metres on the bottom/left axes, feet on the top/right.  One
-  panel per guidance method; the legend sits below the panel, off the markers.  Runs that
-  timed out (no ground contact) have no impact: the title counts them.
+  CEP90 circles, the mean point of impact and the mean-wind arrow (pointing where the
+  wind blows to; Fowler & Rogers 2014, Fig. 18); metres on the bottom/left axes, feet on
+  the top/right.  Under it the same impacts in each run's wind frame (cross-wind to the
+  right, downwind up) with the along-wind / cross-wind bias
+  (:func:`~foilpath.campaign.summary.wind_frame_offsets`).  One column per guidance
+  method; the legends sit below the panels, off the markers.  Runs that timed out (no
+  ground contact) have no impact: the title counts them.
+* :func:`plot_miss_breakdown` — the landed runs' misses grouped by wind fraction, final
+  plan kind, fallback use and last replan height
+  (:func:`~foilpath.campaign.summary.miss_breakdown`): every miss, the group's median and
+  P90, its count and into-wind share.
 * :func:`plot_solve_times` — histogram of every planner call's solve time on a log axis
   (Fig. 19), one outline per method.
 
@@ -19,12 +26,21 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..io.files import atomic_path
 from ..units import FT
 from .montecarlo import CampaignResult
-from .summary import CampaignSummary, summarize
+from .summary import (
+    BREAKDOWN_DIMENSIONS,
+    BREAKDOWN_TITLES,
+    CampaignSummary,
+    base_v_ss_mps,
+    breakdown_labels,
+    summarize,
+    wind_frame_offsets,
+)
 
 _COLOURS = {"bezier": "tab:blue", "baseline": "tab:green"}
 
@@ -66,12 +82,13 @@ def impacts_figure(results: list[CampaignResult],
                    summaries: list[CampaignSummary] | None = None) -> Figure:
     """The figure :func:`plot_impacts` writes (one panel per result)."""
     sums = summaries or [summarize(r) for r in results]
-    fig = Figure(figsize=(6.4 * len(results), 7.6), layout="constrained")
+    n = len(results)
+    fig = Figure(figsize=(6.4 * n, 14.4), layout="constrained")
     FigureCanvasAgg(fig)
     limit = _common_limit(results, sums)
     for j, (res, s) in enumerate(zip(results, sums)):
-        ax = fig.add_subplot(1, len(results), j + 1)
-        _impact_panel(ax, res, s, limit)
+        _impact_panel(fig.add_subplot(2, n, j + 1), res, s, limit)
+        _wind_frame_panel(fig.add_subplot(2, n, n + j + 1), res, s, limit)
     return fig
 
 
@@ -85,15 +102,19 @@ def _common_limit(results, sums) -> float:
     return lim
 
 
+def _marker_groups(colour: str) -> tuple:
+    """(label, selector, marker, colour) of the nominal / fallback / terrain-strike runs."""
+    return (("nominal", lambda r: not r.any_fallback and not r.terrain_strike, "o", colour),
+            ("fallback flown", lambda r: r.any_fallback and not r.terrain_strike, "^",
+             "tab:orange"),
+            ("terrain strike", lambda r: r.terrain_strike, "x", "tab:red"))
+
+
 def _impact_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> None:
     tn, te = s.target_ne
     ok = [r for r in res.records if r.landed]
     colour = _COLOURS.get(s.guidance, "tab:purple")
-    groups = (("nominal", lambda r: not r.any_fallback and not r.terrain_strike, "o", colour),
-              ("fallback flown", lambda r: r.any_fallback and not r.terrain_strike, "^",
-               "tab:orange"),
-              ("terrain strike", lambda r: r.terrain_strike, "x", "tab:red"))
-    for label, sel, marker, col in groups:
+    for label, sel, marker, col in _marker_groups(colour):
         pts = np.array([(r.impact_east_m - te, r.impact_north_m - tn) for r in ok if sel(r)])
         if pts.size:
             ax.scatter(pts[:, 0], pts[:, 1], s=14, marker=marker, color=col, alpha=0.75,
@@ -126,6 +147,128 @@ def _impact_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> 
     # below the panel, so it never covers an impact
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
               framealpha=0.85)
+
+
+def _wind_frame_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> None:
+    """Impacts in each run's wind frame: x cross-wind (right of downwind), y along-wind
+    (downwind up), with the CEP circles and the along/cross bias."""
+    colour = _COLOURS.get(s.guidance, "tab:purple")
+    for label, sel, marker, col in _marker_groups(colour):
+        along, cross = wind_frame_offsets([r for r in res.records if sel(r)], s.target_ne)
+        if along.size:
+            ax.scatter(cross, along, s=14, marker=marker, color=col, alpha=0.75,
+                       label=f"{label} ({along.size})", linewidths=1.0)
+    for radius, ls in ((s.cep50_m, "-"), (s.cep90_m, "--")):
+        if math.isfinite(radius):
+            ax.add_patch(Circle((0.0, 0.0), radius, fill=False, ls=ls, lw=1.4, color="k"))
+    ax.plot([0.0], [0.0], marker="+", ms=14, mew=2, color="k", ls="none", label="target")
+    b_a, b_c = s.bias_along_wind_m, s.bias_cross_wind_m
+    if math.isfinite(b_a) and math.isfinite(b_c):
+        ax.annotate("", xy=(b_c, b_a), xytext=(0.0, 0.0),
+                    arrowprops={"arrowstyle": "-|>", "lw": 1.8, "color": "m"})
+        ax.plot([b_c], [b_a], marker="D", ms=6, color="m", ls="none",
+                label=f"mean: {b_a:+.1f} m along (+ downwind), {b_c:+.1f} m cross "
+                      "(+ right)")
+    # which way the wind blows in this frame
+    x0, y0, half = -0.8 * limit, 0.62 * limit, 0.12 * limit
+    ax.annotate("", xy=(x0, y0 + half), xytext=(x0, y0 - half),
+                arrowprops={"arrowstyle": "-|>", "lw": 2, "color": "k"})
+    ax.text(x0 + 0.05 * limit, y0, "downwind", fontsize=8, ha="left", va="center")
+    ax.set_xlim(-limit, limit)
+    ax.set_ylim(-limit, limit)
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.axhline(0.0, color="k", lw=0.6, alpha=0.5)
+    ax.axvline(0.0, color="k", lw=0.6, alpha=0.5)
+    ax.set_xlabel("cross-wind offset, + right of downwind (m)")
+    ax.set_ylabel("along-wind offset, + downwind (m)")
+    ax.secondary_xaxis("top", functions=(_m_to_ft, _ft_to_m)).set_xlabel("cross (ft)")
+    ax.secondary_yaxis("right", functions=(_m_to_ft, _ft_to_m)).set_ylabel("along (ft)")
+    ax.set_title(f"in each run's wind frame ({s.bias_runs} runs with wind): bias "
+                 f"{_fmt(b_a)} m along, {_fmt(b_c)} m cross", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
+              framealpha=0.85)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:+.1f}" if math.isfinite(x) else "n/a"
+
+
+def plot_miss_breakdown(results: list[CampaignResult], path: str | Path,
+                        summaries: list[CampaignSummary] | None = None) -> Path:
+    """The miss breakdown (:func:`~foilpath.campaign.summary.miss_breakdown`) as a PNG.
+
+    One panel per grouping (wind / V_ss, plan kind at the end, fallback flown, last replan
+    height); in each group, one strip per guidance method: every landed run's miss
+    (jittered dots), the median (bar) and P90 (dashed bar), and above the axes the count
+    and into-wind share.
+
+    Parameters
+    ----------
+    results : list of CampaignResult
+    path : path
+    summaries : list of CampaignSummary, optional
+
+    Returns
+    -------
+    Path
+    """
+    return _save(miss_breakdown_figure(results, summaries), path)
+
+
+def miss_breakdown_figure(results: list[CampaignResult],
+                          summaries: list[CampaignSummary] | None = None) -> Figure:
+    """The figure :func:`plot_miss_breakdown` writes."""
+    sums = summaries or [summarize(r) for r in results]
+    fig = Figure(figsize=(13.0, 9.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    landed = [[r for r in res.records if r.landed] for res in results]
+    top = max([r.miss_m for rs in landed for r in rs] + [1.0])
+    n_m = len(results)
+    width = 0.8 / n_m
+    for k, dim in enumerate(BREAKDOWN_DIMENSIONS):
+        ax = fig.add_subplot(2, 2, k + 1)
+        labels = []  # union of the groups of every method, in the first one's order
+        for s in sums:
+            labels += [g.label for g in s.miss_breakdown.groups(dim) if g.label not in labels]
+        for j, (res, s, rs) in enumerate(zip(results, sums, landed)):
+            col = _COLOURS.get(s.guidance, "tab:purple")
+            v_ss = base_v_ss_mps(res.campaign)
+            groups = {g.label: g for g in s.miss_breakdown.groups(dim)}
+            jitter = np.random.default_rng(k)  # fixed: the figure is a function of the data
+            for i, lab in enumerate(labels):
+                x = i - 0.4 + width * (j + 0.5)
+                miss = np.array([r.miss_m for r in rs if breakdown_labels(r, v_ss)[dim] == lab])
+                g = groups.get(lab)
+                if miss.size:
+                    ax.scatter(x + jitter.uniform(-0.3, 0.3, miss.size) * width, miss, s=8,
+                               color=col, alpha=0.45, linewidths=0)
+                if g is not None and g.runs:
+                    ax.hlines(g.median_m, x - 0.42 * width, x + 0.42 * width, color="k", lw=2)
+                    ax.hlines(g.p90_m, x - 0.42 * width, x + 0.42 * width, color="k", lw=1.2,
+                              ls="--")
+                n = g.runs if g is not None else 0
+                into = (f"{100 * g.into_wind_fraction:.0f}%" if g is not None
+                        and math.isfinite(g.into_wind_fraction) else "-")
+                ax.text(x, 1.0, f"n={n}\n{into}", transform=ax.get_xaxis_transform(),
+                        ha="center", va="bottom", fontsize=7, color=col if n_m > 1 else "k")
+        ax.set_xticks(range(len(labels)), labels, fontsize=8)
+        ax.set_xlim(-0.6, len(labels) - 0.4)
+        ax.set_ylim(0.0, 1.05 * top)
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.set_ylabel("horizontal miss (m)")
+        ax.set_xlabel(BREAKDOWN_TITLES[dim] + (f" (V_ss {sums[0].miss_breakdown.v_ss_mps:.2f}"
+                                               " m/s)" if dim == "wind_fraction" else ""))
+    handles = [Line2D([], [], color="k", lw=2, label="group median"),
+               Line2D([], [], color="k", lw=1.2, ls="--", label="group P90")]
+    handles += [Line2D([], [], color=_COLOURS.get(s.guidance, "tab:purple"), marker="o",
+                       ls="none", alpha=0.6, label=f"{s.guidance}: one dot per landed run")
+                for s in sums]
+    names = ", ".join(f"{s.name} [{s.guidance}] ({s.landed_runs} landed)" for s in sums)
+    fig.suptitle(f"miss breakdown: {names}; above each group: runs, share landed into "
+                 "the wind", fontsize=10)
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
+    return fig
 
 
 def _wind_arrow(ax, wind_ne, limit: float, mean_speed: float) -> None:

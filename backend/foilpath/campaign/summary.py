@@ -15,6 +15,34 @@ type 7, numpy's default "linear"): with r sorted ascending, r_(0) ≤ … ≤ r_
 
 so P0 is the smallest miss, P100 the largest, and for n = 1 every percentile is r_(0).
 Planner-time statistics use the same definition over every planner call of every run.
+
+Confidence intervals of CEP50 / CEP90
+-------------------------------------
+Percentile bootstrap (Efron & Tibshirani 1993, *An Introduction to the Bootstrap*, ch. 13,
+Eq. 13.5): B = :data:`BOOTSTRAP_RESAMPLES` resamples of the n landed misses, each drawn
+with replacement (n indices uniform on 0…n−1), give B replicates θ*_b = P_p(r*_b) of the
+same type-7 percentile; the 1 − α interval is [P_{100 α/2}(θ*), P_{100 (1 − α/2)}(θ*)],
+α = 0.05, percentiles of the replicates taken the same way.  The resample indices come
+from ``np.random.default_rng(np.random.SeedSequence([master_seed, BOOTSTRAP_TAG]))``, a
+stream of the campaign's master seed that no run uses, so one campaign gives the same
+interval bit for bit; both guidance methods of ``--guidance both`` resample the same
+run indices (a paired bootstrap).  Fewer than two landed runs: NaN (no spread to
+resample).  The interval is the sampling uncertainty of the campaign's own draws; it
+does not cover a model error shared by every run.
+
+Miss breakdown and wind-frame bias
+----------------------------------
+:func:`miss_breakdown` groups the landed runs' misses four ways (:func:`breakdown_labels`):
+the wind speed as a fraction of the base scenario's planner V_ss
+(:data:`WIND_FRACTION_EDGES`), the kind of the last plan flown, fallback use (any circle or
+Dubins plan), and the height above the target's ground that the last flown replan was
+planned from (:data:`REPLAN_HEIGHT_EDGES_M`; "none": only the initial plan flew).  Each
+group gives its count, median, mean, P90 of the miss and the share of its runs (with wind
+near the ground) that landed into the wind.  :func:`wind_frame_offsets` projects each
+impact's offset from the target on the run's wind: ``along`` positive downwind (the
+direction the air moves), ``cross`` positive to the right of the downwind direction; the
+means are the along- and cross-wind bias (runs with wind under
+:data:`CALM_WIND_MPS` are left out: no direction).
 """
 
 from __future__ import annotations
@@ -29,6 +57,32 @@ import numpy as np
 
 from ..units import FT, wind_vector
 from .montecarlo import CampaignResult, RunRecord
+
+BOOTSTRAP_RESAMPLES = 2000
+"""B, bootstrap resamples of the CEP intervals."""
+
+BOOTSTRAP_LEVEL = 0.95
+"""Coverage 1 − α of the CEP intervals."""
+
+BOOTSTRAP_TAG = 0xCE9B0075
+"""Second entropy word of the bootstrap's SeedSequence ([master seed, tag]); fixed, so
+that the stream is the campaign's own and differs from every run's
+``SeedSequence(seed, spawn_key=(k,))``."""
+
+WIND_FRACTION_EDGES = (0.25, 0.5, 0.75, 1.0)
+"""Bin edges of wind speed / V_ss: [0, 0.25), [0.25, 0.5), [0.5, 0.75), [0.75, 1), ≥ 1."""
+
+REPLAN_HEIGHT_EDGES_M = (100.0, 50.0, 20.0)
+"""Bin edges of the last flown replan's height, m: ≥ 100, [50, 100), [20, 50), < 20."""
+
+CALM_WIND_MPS = 0.1
+"""Runs with a wind under this have no wind direction for the along/cross bias, m/s."""
+
+BREAKDOWN_DIMENSIONS = ("wind_fraction", "final_plan_kind", "fallback", "last_replan_height")
+"""The groupings of :class:`MissBreakdown`, in order."""
+
+BREAKDOWN_TITLES = {"wind_fraction": "wind / V_ss", "final_plan_kind": "plan kind at the end",
+                    "fallback": "fallback flown", "last_replan_height": "last replan height"}
 
 
 def percentile(values, p: float) -> float:
@@ -51,6 +105,283 @@ def cep(miss_m, fraction: float) -> float:
     """Target-centred circular error probable, m: the ``fraction`` (0-1) percentile of the
     horizontal misses ``miss_m`` (m)."""
     return percentile(miss_m, 100.0 * fraction)
+
+
+def bootstrap_rng(master_seed: int) -> np.random.Generator:
+    """The CEP bootstrap's generator of a campaign (module docstring)."""
+    return np.random.default_rng(np.random.SeedSequence([int(master_seed), BOOTSTRAP_TAG]))
+
+
+def bootstrap_percentile_intervals(values, ps, rng: np.random.Generator,
+                                   resamples: int = BOOTSTRAP_RESAMPLES,
+                                   level: float = BOOTSTRAP_LEVEL) -> np.ndarray:
+    """Percentile-bootstrap confidence intervals of percentiles of ``values``.
+
+    Efron & Tibshirani (1993), ch. 13: the interval's ends are the α/2 and 1 − α/2
+    percentiles of the percentile's bootstrap replicates (module docstring).
+
+    Parameters
+    ----------
+    values : array_like
+        The sample (e.g. misses, m).
+    ps : sequence of float
+        Percentiles, 0-100 (type 7, like :func:`percentile`).
+    rng : numpy.random.Generator
+        Source of the resample indices (drawn in blocks of at most ~4 M indices, the block
+        size a function of the sample size only, so the result depends on ``rng`` alone).
+    resamples : int
+        B >= 1.
+    level : float
+        1 − α in (0, 1).
+
+    Returns
+    -------
+    ndarray (len(ps), 2)
+        ``[lo, hi]`` per percentile, in the units of ``values``; NaN for fewer than two
+        values.
+    """
+    x = np.asarray(values, dtype=float).ravel()
+    ps = np.asarray(ps, dtype=float).ravel()
+    if resamples < 1:
+        raise ValueError(f"resamples must be >= 1, got {resamples}")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    if np.any((ps < 0.0) | (ps > 100.0)):
+        raise ValueError(f"percentiles must be in [0, 100], got {ps.tolist()}")
+    out = np.full((ps.size, 2), np.nan)
+    n = x.size
+    if n < 2:
+        return out
+    block = max(1, min(resamples, 4_000_000 // n))
+    reps = np.empty((ps.size, resamples))
+    for b0 in range(0, resamples, block):
+        b1 = min(resamples, b0 + block)
+        idx = rng.integers(0, n, size=(b1 - b0, n))
+        reps[:, b0:b1] = np.percentile(x[idx], ps, axis=1)
+    alpha = 1.0 - level
+    out[:, 0], out[:, 1] = np.percentile(reps, [50.0 * alpha, 100.0 - 50.0 * alpha], axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class CepInterval:
+    """Percentile-bootstrap confidence intervals of CEP50 and CEP90 (module docstring).
+
+    Attributes
+    ----------
+    cep50_m, cep90_m : tuple
+        ``(lo, hi)``, m; NaN with fewer than two landed runs.
+    resamples : int
+    level : float
+    seed : tuple
+        Entropy of the bootstrap's SeedSequence: (master seed, :data:`BOOTSTRAP_TAG`).
+    """
+
+    cep50_m: tuple = (math.nan, math.nan)
+    cep90_m: tuple = (math.nan, math.nan)
+    resamples: int = BOOTSTRAP_RESAMPLES
+    level: float = BOOTSTRAP_LEVEL
+    seed: tuple = ()
+
+    def to_json(self) -> dict:
+        return {"method": "percentile bootstrap over the landed runs' misses "
+                          "(Efron & Tibshirani 1993, ch. 13)",
+                "resamples": self.resamples, "level": self.level, "seed": list(self.seed)}
+
+
+def cep_interval(miss_m, master_seed: int, resamples: int = BOOTSTRAP_RESAMPLES,
+                 level: float = BOOTSTRAP_LEVEL) -> CepInterval:
+    """CEP50 / CEP90 bootstrap intervals of the misses ``miss_m`` (m) of a campaign with
+    master seed ``master_seed`` (same misses and seed → same interval, bit for bit)."""
+    ci = bootstrap_percentile_intervals(miss_m, (50.0, 90.0), bootstrap_rng(master_seed),
+                                        resamples, level)
+    return CepInterval(tuple(float(v) for v in ci[0]), tuple(float(v) for v in ci[1]),
+                       resamples, level, (int(master_seed), BOOTSTRAP_TAG))
+
+
+def wind_frame_offsets(records, target_ne) -> tuple[np.ndarray, np.ndarray]:
+    """Impact offsets from the target in each run's wind frame, m.
+
+    Parameters
+    ----------
+    records : sequence of RunRecord
+        Only the landed runs with a wind of at least :data:`CALM_WIND_MPS` are used.
+    target_ne : tuple
+        Target (north, east), m.
+
+    Returns
+    -------
+    along, cross : ndarray
+        ``along`` = offset · d, d the unit vector the run's wind blows to (positive
+        downwind); ``cross`` = offset · (−d_e, d_n), the right of d (positive to the right
+        of the downwind direction: for a wind blowing to the north, east).
+    """
+    along, cross = [], []
+    for r in records:
+        if not r.landed or not r.wind_speed_mps >= CALM_WIND_MPS:
+            continue
+        d_n, d_e = wind_vector(1.0, r.wind_from_deg)
+        o_n, o_e = r.impact_north_m - target_ne[0], r.impact_east_m - target_ne[1]
+        along.append(o_n * d_n + o_e * d_e)
+        cross.append(-o_n * d_e + o_e * d_n)
+    return np.asarray(along, dtype=float), np.asarray(cross, dtype=float)
+
+
+def _bin_label(x: float, edges, fmt) -> str:
+    for lo, hi in zip((0.0,) + tuple(edges[:-1]), edges):
+        if x < hi:
+            return fmt(lo, hi)
+    return fmt(edges[-1], math.inf)
+
+
+def _wind_label(lo: float, hi: float) -> str:
+    return f">= {lo:g}" if math.isinf(hi) else f"{lo:g}-{hi:g}"
+
+
+def _height_label(h: float) -> str:
+    top, mid, low = REPLAN_HEIGHT_EDGES_M
+    if not math.isfinite(h):
+        return "none"
+    if h >= top:
+        return f">= {top:g} m"
+    if h >= mid:
+        return f"{mid:g}-{top:g} m"
+    if h >= low:
+        return f"{low:g}-{mid:g} m"
+    return f"< {low:g} m"
+
+
+def _group_order(dim: str) -> list[str]:
+    """The fixed groups of a dimension (shown even when empty); [] for plan kinds."""
+    if dim == "wind_fraction":
+        edges = WIND_FRACTION_EDGES
+        return [_wind_label(lo, hi) for lo, hi in zip((0.0,) + edges[:-1], edges)] + [
+            _wind_label(edges[-1], math.inf)]
+    if dim == "fallback":
+        return ["no", "yes"]
+    if dim == "last_replan_height":
+        top, mid, low = REPLAN_HEIGHT_EDGES_M
+        return ["none", f">= {top:g} m", f"{mid:g}-{top:g} m", f"{low:g}-{mid:g} m",
+                f"< {low:g} m"]
+    return []
+
+
+_KIND_ORDER = ("bezier1", "bezier2", "bezier3", "circle", "dubins", "drift", "spiral")
+
+
+def breakdown_labels(r: RunRecord, v_ss_mps: float) -> dict:
+    """The group of run ``r`` in each of :data:`BREAKDOWN_DIMENSIONS`.
+
+    ``v_ss_mps``: the base scenario's planner V_ss, m/s (the wind-fraction reference).
+    """
+    frac = r.wind_speed_mps / v_ss_mps if v_ss_mps > 0 else math.nan
+    return {"wind_fraction": (_bin_label(frac, WIND_FRACTION_EDGES, _wind_label)
+                              if math.isfinite(frac) else "n/a"),
+            "final_plan_kind": r.final_plan_kind or "none",
+            "fallback": "yes" if r.any_fallback else "no",
+            "last_replan_height": _height_label(r.last_replan_height_m)}
+
+
+@dataclass(frozen=True)
+class MissGroup:
+    """The landed runs of one group of the breakdown (misses in m; NaN when empty).
+
+    Attributes
+    ----------
+    label : str
+    runs : int
+    median_m, mean_m, p90_m : float
+        Median, mean and P90 (the group's CEP90) of the horizontal miss, m.
+    into_wind_fraction : float
+        Share of the group's runs with wind near the ground that landed into the wind.
+    """
+
+    label: str
+    runs: int
+    median_m: float
+    mean_m: float
+    p90_m: float
+    into_wind_fraction: float
+
+    @classmethod
+    def of(cls, label: str, records) -> MissGroup:
+        miss = np.array([r.miss_m for r in records], dtype=float)
+        judged = [r for r in records if math.isfinite(r.landing_heading_rel_wind_deg)]
+        return cls(label, int(miss.size), percentile(miss, 50.0),
+                   float(miss.mean()) if miss.size else math.nan, percentile(miss, 90.0),
+                   (sum(r.landed_into_wind for r in judged) / len(judged)) if judged
+                   else math.nan)
+
+    def to_json(self) -> dict:
+        return {"runs": self.runs, "median_m": _r(self.median_m), "mean_m": _r(self.mean_m),
+                "p90_m": _r(self.p90_m), "into_wind_fraction": _r(self.into_wind_fraction, 4)}
+
+
+@dataclass(frozen=True)
+class MissBreakdown:
+    """The landed runs' misses grouped four ways (module docstring).
+
+    Attributes
+    ----------
+    v_ss_mps : float
+        The base scenario's planner V_ss, m/s (reference of the wind fraction).
+    wind_fraction, final_plan_kind, fallback, last_replan_height : tuple of MissGroup
+        In display order; the fixed bins of the wind fraction, fallback and replan height
+        are listed even when empty, plan kinds only when flown.
+    """
+
+    v_ss_mps: float = math.nan
+    wind_fraction: tuple = ()
+    final_plan_kind: tuple = ()
+    fallback: tuple = ()
+    last_replan_height: tuple = ()
+
+    def groups(self, dim: str) -> tuple:
+        """The groups of one of :data:`BREAKDOWN_DIMENSIONS`."""
+        if dim not in BREAKDOWN_DIMENSIONS:
+            raise ValueError(f"dimension must be one of {BREAKDOWN_DIMENSIONS}, got {dim!r}")
+        return getattr(self, dim)
+
+    def to_json(self) -> dict:
+        doc = {"v_ss_mps": _r(self.v_ss_mps, 4),
+               "definition": "landed runs; wind_fraction: wind speed / the base scenario's "
+                             "planner V_ss; final_plan_kind: kind of the last plan flown; "
+                             "fallback: any circle or Dubins plan; last_replan_height: "
+                             "height above the target's ground the last flown replan was "
+                             "planned from (none: only the initial plan flew); p90_m: "
+                             "type-7 P90 of the miss"}
+        for dim in BREAKDOWN_DIMENSIONS:
+            doc[dim] = {g.label: g.to_json() for g in self.groups(dim)}
+        return doc
+
+
+def miss_breakdown(records, v_ss_mps: float) -> MissBreakdown:
+    """Group the landed runs of ``records`` (:func:`breakdown_labels`).
+
+    Parameters
+    ----------
+    records : sequence of RunRecord
+        Runs that failed or timed out are left out.
+    v_ss_mps : float
+        The base scenario's planner V_ss, m/s.
+
+    Returns
+    -------
+    MissBreakdown
+    """
+    landed = [r for r in records if r.landed]
+    labels = [breakdown_labels(r, v_ss_mps) for r in landed]
+    out = {}
+    for dim in BREAKDOWN_DIMENSIONS:
+        seen = {lab[dim] for lab in labels}
+        order = _group_order(dim)
+        if dim == "final_plan_kind":
+            order = [k for k in _KIND_ORDER if k in seen]
+        order += sorted(seen - set(order) - {"none", "n/a"}) + [
+            k for k in ("none", "n/a") if k in seen and k not in order]
+        out[dim] = tuple(MissGroup.of(g, [r for r, lab in zip(landed, labels)
+                                         if lab[dim] == g]) for g in order)
+    return MissBreakdown(float(v_ss_mps), **out)
 
 
 @dataclass(frozen=True)
@@ -112,6 +443,16 @@ class CampaignSummary:
     wall_time_s : float
     executor : str
     workers : int
+    cep_interval : CepInterval
+        95 % percentile-bootstrap intervals of CEP50 / CEP90 (module docstring).
+    miss_breakdown : MissBreakdown
+        The landed runs' misses by wind fraction, final plan kind, fallback, last replan
+        height.
+    bias_along_wind_m, bias_cross_wind_m : float
+        Mean impact offset from the target along each run's wind (positive downwind) and
+        across it (positive to the right of downwind), m (:func:`wind_frame_offsets`).
+    bias_runs : int
+        Landed runs with a wind direction (the sample of the two biases).
     """
 
     name: str
@@ -138,6 +479,21 @@ class CampaignSummary:
     wall_time_s: float = 0.0
     executor: str = ""
     workers: int = 1
+    cep_interval: CepInterval = CepInterval()
+    miss_breakdown: MissBreakdown = MissBreakdown()
+    bias_along_wind_m: float = math.nan
+    bias_cross_wind_m: float = math.nan
+    bias_runs: int = 0
+
+    @property
+    def cep50_ci95_m(self) -> tuple:
+        """(lo, hi) of CEP50, m (:attr:`cep_interval`)."""
+        return self.cep_interval.cep50_m
+
+    @property
+    def cep90_ci95_m(self) -> tuple:
+        """(lo, hi) of CEP90, m (:attr:`cep_interval`)."""
+        return self.cep_interval.cep90_m
 
     @property
     def ok_runs(self) -> int:
@@ -185,6 +541,18 @@ class CampaignSummary:
             "wall_time_s": _r(self.wall_time_s, 3),
             "runs_per_s": _r(self.runs / self.wall_time_s, 3) if self.wall_time_s > 0 else None,
             "executor": self.executor, "workers": self.workers,
+            "cep50_ci95_m": [_r(v) for v in self.cep50_ci95_m],
+            "cep90_ci95_m": [_r(v) for v in self.cep90_ci95_m],
+            "cep_ci95_ft": {"cep50": [_r(v / FT, 1) for v in self.cep50_ci95_m],
+                            "cep90": [_r(v / FT, 1) for v in self.cep90_ci95_m]},
+            "cep_interval": self.cep_interval.to_json(),
+            "impact_bias_wind_frame": {
+                "along_wind_m": _r(self.bias_along_wind_m),
+                "cross_wind_m": _r(self.bias_cross_wind_m), "runs": self.bias_runs,
+                "definition": "mean impact offset from the target projected on each run's "
+                              "wind: along positive downwind, cross positive to the right of "
+                              "the downwind direction"},
+            "miss_breakdown": self.miss_breakdown.to_json(),
         }
 
 
@@ -204,6 +572,7 @@ def summarize(result: CampaignResult) -> CampaignSummary:
     n_ok = len(ok)
     n_land = len(landed)
     judged = [r for r in landed if math.isfinite(r.landing_heading_rel_wind_deg)]
+    along, cross = wind_frame_offsets(landed, (tgt.north_m, tgt.east_m))
     return CampaignSummary(
         name=result.campaign.name, guidance=result.guidance,
         runs_requested=result.runs_requested, runs=len(recs),
@@ -224,7 +593,19 @@ def summarize(result: CampaignResult) -> CampaignSummary:
         plan_kinds=dict(kinds), planner_time=TimeStats.of(all_times),
         miss_mean_m=float(miss.mean()) if n_land else math.nan,
         miss_max_m=float(miss.max()) if n_land else math.nan,
-        wall_time_s=result.wall_time_s, executor=result.executor, workers=result.workers)
+        wall_time_s=result.wall_time_s, executor=result.executor, workers=result.workers,
+        cep_interval=cep_interval(miss, result.campaign.seed),
+        miss_breakdown=miss_breakdown(landed, base_v_ss_mps(result.campaign)),
+        bias_along_wind_m=float(along.mean()) if along.size else math.nan,
+        bias_cross_wind_m=float(cross.mean()) if cross.size else math.nan,
+        bias_runs=int(along.size))
+
+
+def base_v_ss_mps(campaign) -> float:
+    """The planner V_ss of the campaign's base scenario, m/s (before any vehicle scatter;
+    the reference of ``dispersions.wind.speed_fraction_of_airspeed``)."""
+    from ..scenario import kinematics_of
+    return float(kinematics_of(campaign.base).v_ss_mps)
 
 
 # --------------------------------------------------------------------------- tables
@@ -237,8 +618,12 @@ _ROWS = (
      lambda s: f"{_m(s.cep50_m)} m ({_m(s.cep50_m / FT, 0)} ft)"),
     ("CEP90 (horizontal, landed runs)",
      lambda s: f"{_m(s.cep90_m)} m ({_m(s.cep90_m / FT, 0)} ft)"),
+    ("CEP50 95 % CI (bootstrap)", lambda s: _ci(s.cep50_ci95_m)),
+    ("CEP90 95 % CI (bootstrap)", lambda s: _ci(s.cep90_ci95_m)),
     ("mean horizontal miss", lambda s: f"{_m(s.miss_mean_m)} m"),
     ("MPI offset from target", lambda s: f"{_m(s.mpi_offset_m)} m"),
+    ("bias along wind (+ downwind)", lambda s: f"{_m(s.bias_along_wind_m)} m"),
+    ("bias cross wind (+ right of downwind)", lambda s: f"{_m(s.bias_cross_wind_m)} m"),
     ("landed into wind (near-ground wind)",
      lambda s: f"{_m(100 * s.landed_into_wind_fraction, 0)} %"),
     ("runs with fallback", lambda s: f"{s.runs_with_fallback} ({s.fallback_plans} plans)"),
@@ -253,15 +638,46 @@ _ROWS = (
 )
 
 
-def format_table(summaries: list[CampaignSummary]) -> str:
-    """Side-by-side text table of one or more summaries (one column per summary)."""
+def format_table(summaries: list[CampaignSummary], breakdown: bool = True) -> str:
+    """Side-by-side text table of one or more summaries (one column per summary), then
+    (``breakdown``) the miss breakdown of each (:func:`format_breakdown`)."""
     head = [""] + [f"{s.name} [{s.guidance}]" for s in summaries]
     rows = [head] + [[label] + [_safe(f, s) for s in summaries] for label, f in _ROWS]
-    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
-    lines = ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in
+    text = _columns(rows)
+    if breakdown:
+        text += "".join("\n\n" + format_breakdown(s) for s in summaries)
+    return text
+
+
+def format_breakdown(s: CampaignSummary) -> str:
+    """Text table of the miss breakdown of one summary (landed runs; misses in m)."""
+    b = s.miss_breakdown
+    rows = [["", "group", "runs", "median m", "mean m", "p90 m", "into wind"]]
+    for dim in BREAKDOWN_DIMENSIONS:
+        for j, g in enumerate(b.groups(dim)):
+            rows.append([BREAKDOWN_TITLES[dim] if j == 0 else "", g.label, str(g.runs),
+                         _m(g.median_m), _m(g.mean_m), _m(g.p90_m),
+                         f"{_m(100 * g.into_wind_fraction, 0)} %"
+                         if math.isfinite(g.into_wind_fraction) else "n/a"])
+    title = (f"miss breakdown: {s.name} [{s.guidance}], {s.landed_runs} landed runs "
+             f"(V_ss {_m(b.v_ss_mps, 2)} m/s)")
+    return title + "\n" + _columns(rows, left=2)
+
+
+def _columns(rows: list[list[str]], left: int = 1) -> str:
+    """Aligned columns (the first ``left`` left-aligned), a rule under the header."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(c.ljust(w) if i < left else c.rjust(w) for i, (c, w) in
                        enumerate(zip(r, widths))) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def _ci(ci: tuple) -> str:
+    lo, hi = ci
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "n/a"
+    return f"{_m(lo)} - {_m(hi)} m ({_m(lo / FT, 0)} - {_m(hi / FT, 0)} ft)"
 
 
 def comparison(summaries: list[CampaignSummary]) -> dict:
@@ -275,6 +691,10 @@ def comparison(summaries: list[CampaignSummary]) -> dict:
         out[s.guidance]["runs_with_fallback"] = j["fallback"]["runs_with_fallback"]
         out[s.guidance]["failures"] = j["failures"]["count"]
         out[s.guidance]["planner_median_s"] = j["planner_time"]["median_s"]
+        out[s.guidance]["cep50_ci95_m"] = j["cep50_ci95_m"]
+        out[s.guidance]["cep90_ci95_m"] = j["cep90_ci95_m"]
+        out[s.guidance]["impact_bias_wind_frame"] = {
+            k: j["impact_bias_wind_frame"][k] for k in ("along_wind_m", "cross_wind_m")}
     return out
 
 
@@ -299,9 +719,12 @@ CSV_COLUMNS = (
     "impact_east_m", "miss_m", "miss_ft", "landing_heading_rel_wind_deg", "landed_into_wind",
     "n_plans", "plan_kinds", "fallback_plans", "fallback", "terrain_strike", "flight_time_s",
     "timed_out", "planner_calls", "planner_mean_s", "planner_median_s", "planner_p95_s",
-    "planner_max_s", "wall_time_s", "error", "planner_timed_out")
+    "planner_max_s", "wall_time_s", "error", "planner_timed_out", "final_plan_kind",
+    "last_replan_reason", "last_replan_height_m", "planner_v_ss_mps")
 """``miss_m`` / ``miss_ft``: horizontal distance of the impact from the target (empty for a
-timed-out run); ``landed_into_wind`` empty when there was no wind near the ground."""
+timed-out run); ``landed_into_wind`` empty when there was no wind near the ground;
+``final_plan_kind``, ``last_replan_reason``, ``last_replan_height_m`` (m above the target's
+ground), ``planner_v_ss_mps``: see :class:`~foilpath.campaign.montecarlo.RunRecord`."""
 
 
 def csv_row(r: RunRecord) -> list:
@@ -325,6 +748,8 @@ def csv_row(r: RunRecord) -> list:
         "planner_median_s": st["median_s"], "planner_p95_s": st["p95_s"],
         "planner_max_s": st["max_s"], "wall_time_s": r.wall_time_s, "error": r.error or "",
         "planner_timed_out": int(r.planner_timed_out),
+        "final_plan_kind": r.final_plan_kind, "last_replan_reason": r.last_replan_reason,
+        "last_replan_height_m": r.last_replan_height_m, "planner_v_ss_mps": r.planner_v_ss_mps,
     }
     return [_csv_cell(vals[c]) for c in CSV_COLUMNS]
 
