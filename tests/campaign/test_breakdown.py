@@ -45,18 +45,20 @@ ROWS = [
 ]
 
 
-def _rec(k, frac, kind, fb, height, miss, into, **kw):
+def _rec(k, frac, kind, fb, height, miss, into, event_height=math.nan, **kw):
     return RunRecord(
         index=k, seed=k, guidance="bezier", wind_speed_mps=frac * V_SS, wind_from_deg=90.0,
         impact_north_m=TARGET[0] + miss, impact_east_m=TARGET[1], miss_m=miss,
         landing_heading_rel_wind_deg=10.0 if into else 120.0, landed_into_wind=into,
         n_plans=2, plan_kinds=("bezier1", kind), fallback_plans=fb, final_plan_kind=kind,
         last_replan_reason="" if math.isnan(height) else "tracking error",
-        last_replan_height_m=height, planner_v_ss_mps=V_SS, **kw)
+        last_replan_height_m=height, last_event_replan_height_m=event_height,
+        planner_v_ss_mps=V_SS, **kw)
 
 
 def _records():
-    recs = [_rec(k, *row) for k, row in enumerate(ROWS)]
+    recs = [_rec(k, *row, event_height=55.0 if k in (4, 5) else math.nan)
+            for k, row in enumerate(ROWS)]
     # neither a timed-out nor a failed run belongs in any group
     recs.append(RunRecord(index=8, seed=8, guidance="bezier", wind_speed_mps=0.1 * V_SS,
                           timed_out=True, final_plan_kind="circle"))
@@ -77,7 +79,7 @@ def test_labels_of_one_record():
     lab = breakdown_labels(_rec(0, 0.75, "dubins", 1, 50.0, 3.0, True), V_SS)
     assert lab == {"wind_fraction": "0.75-1",
                    "final_plan_kind": "dubins", "fallback": "yes",
-                   "last_replan_height": "50-100 m"}
+                   "last_replan_height": "50-100 m", "last_event_replan_height": "none"}
     lab = breakdown_labels(_rec(0, 1.0, "", 0, math.nan, 3.0, True), V_SS)
     assert lab["wind_fraction"] == ">= 1" and lab["final_plan_kind"] == "none"
     assert lab["last_replan_height"] == "none" and lab["fallback"] == "no"
@@ -106,6 +108,9 @@ def test_groups_counts_and_statistics_by_hand():
     assert list(h) == ["none", ">= 100 m", "50-100 m", "20-50 m", "< 20 m"]
     assert [g.runs for g in h.values()] == [1, 2, 2, 1, 2]  # 100 is ">= 100", 19.99 "< 20"
     assert h["< 20 m"].median_m == 22.0 and h[">= 100 m"].mean_m == 4.5
+    e = _groups(b, "last_event_replan_height")
+    assert [g.runs for g in e.values()] == [6, 0, 2, 0, 0]
+    assert e["50-100 m"].median_m == 30.0
 
 
 def test_empty_groups_are_listed_with_nan_and_json_has_null():
@@ -191,7 +196,9 @@ def test_record_from_result_takes_the_last_flown_plan():
     sc = make_run_scenario(CAMPAIGN, 0)
     plans = (PlanRecord(0.0, "initial", _plan("bezier", 1, 150.0), active_from_s=0.0),
              PlanRecord(10.0, "tracking error", _plan("bezier", 2, 95.0), 12.0, 11.0),
-             PlanRecord(30.0, "tracking error", _plan("dubins", 0, 18.5), 20.0, 31.0),
+             PlanRecord(20.0, "periodic", _plan("bezier", 2, 60.0), 1.0, 21.0),
+             PlanRecord(30.0, "tracking error", _plan("dubins", 0, 28.5), 20.0, 31.0),
+             PlanRecord(35.0, "dubins refresh", _plan("dubins", 0, 18.5), 3.0, 36.0),
              PlanRecord(40.0, "dubins refresh", _plan("dubins", 0, 3.0), 4.0, math.nan),
              )  # the last one was made 1 s before ground contact: it never flew
     res = SimulationResult(scenario_name=sc.name, seed=sc.simulation.seed, guidance="bezier",
@@ -199,20 +206,28 @@ def test_record_from_result_takes_the_last_flown_plan():
                            landing_heading_rel_wind_deg=5.0, landed_into_wind=True,
                            terrain_strike=False, flight_time_s=40.5, plans=plans)
     r = RunRecord.from_result(0, sc, res, 0.1)
-    assert r.final_plan_kind == "dubins" and r.last_replan_reason == "tracking error"
+    assert r.final_plan_kind == "dubins" and r.last_replan_reason == "dubins refresh"
     assert r.last_replan_height_m == 18.5
+    assert r.last_event_replan_reason == "tracking error"
+    assert r.last_event_replan_height_m == 28.5
     assert r.planner_v_ss_mps == kinematics_of(sc).v_ss_mps
-    assert r.plan_kinds == ("bezier1", "bezier2", "dubins", "dubins")  # unchanged: all plans
+    # unchanged: every plan made
+    assert r.plan_kinds == ("bezier1", "bezier2", "bezier2", "dubins", "dubins", "dubins")
     only_initial = SimulationResult(**{**res.__dict__, "plans": plans[:1]})
     r0 = RunRecord.from_result(0, sc, only_initial, 0.1)
     assert r0.final_plan_kind == "bezier1" and r0.last_replan_reason == ""
-    assert math.isnan(r0.last_replan_height_m)
-    none_flown = SimulationResult(**{**res.__dict__, "plans": plans[3:]})
+    assert math.isnan(r0.last_replan_height_m) and math.isnan(r0.last_event_replan_height_m)
+    refreshed = SimulationResult(**{**res.__dict__, "plans": plans[:1] + plans[2:3]})
+    r1 = RunRecord.from_result(0, sc, refreshed, 0.1)
+    assert (r1.last_replan_reason, r1.last_replan_height_m) == ("periodic", 60.0)
+    assert r1.last_event_replan_reason == "" and math.isnan(r1.last_event_replan_height_m)
+    none_flown = SimulationResult(**{**res.__dict__, "plans": plans[5:]})
     assert RunRecord.from_result(0, sc, none_flown, 0.1).final_plan_kind == ""
 
     j = r.to_json()
     assert j["final_plan_kind"] == "dubins" and j["planner_v_ss_mps"] == r.planner_v_ss_mps
-    assert j["last_replan"] == {"reason": "tracking error", "height_m": 18.5}
+    assert j["last_replan"] == {"reason": "dubins refresh", "height_m": 18.5}
+    assert j["last_event_replan"] == {"reason": "tracking error", "height_m": 28.5}
     assert r0.to_json()["last_replan"] == {"reason": None, "height_m": None}
     # the keys the service and viewer read are all still there, with the same meaning
     for key in ("index", "seed", "guidance", "handoff", "wind", "impact", "miss_m",
@@ -222,8 +237,10 @@ def test_record_from_result_takes_the_last_flown_plan():
                 "wall_time_s"):
         assert key in j
     row = next(csv.DictReader(io.StringIO(records_csv([r, r0]))))
-    assert row["final_plan_kind"] == "dubins" and row["last_replan_reason"] == "tracking error"
+    assert row["final_plan_kind"] == "dubins" and row["last_replan_reason"] == "dubins refresh"
     assert float(row["last_replan_height_m"]) == 18.5
+    assert row["last_event_replan_reason"] == "tracking error"
+    assert float(row["last_event_replan_height_m"]) == 28.5
     assert float(row["planner_v_ss_mps"]) == r.planner_v_ss_mps
     rows = list(csv.DictReader(io.StringIO(records_csv([r, r0]))))
     assert rows[1]["last_replan_height_m"] == "" and rows[1]["last_replan_reason"] == ""
@@ -232,7 +249,7 @@ def test_record_from_result_takes_the_last_flown_plan():
 def test_plots_and_report(tmp_path):
     a, b = _result(), _result(guidance="baseline")
     fig = miss_breakdown_figure([a, b])
-    assert len(fig.axes) == 4
+    assert len(fig.axes) == 6  # five groupings and the notes
     assert [t.get_text() for t in fig.axes[1].get_xticklabels()] == [
         "bezier1", "bezier2", "bezier3", "circle", "dubins", "drift"]
     titles = [ax.get_title() for ax in impacts_figure([a]).axes]

@@ -49,6 +49,9 @@ class RunRecord:
     plan after the initial one and the height above the target's ground, m, of the state
     it was planned from (the first sample of its path: the state predicted
     ``replan_lead_s`` ahead); empty / NaN when only the initial plan flew.
+    ``last_event_replan_reason`` / ``last_event_replan_height_m``: the same for the last
+    flown replan that an event triggered (tracking error, circle retry: neither a
+    periodic refresh nor a Dubins refresh, which only re-solve the plan being flown).
     ``planner_v_ss_mps`` is the run's planner airspeed V_ss, m/s (after the vehicle
     scatter).
     """
@@ -81,6 +84,8 @@ class RunRecord:
     last_replan_reason: str = ""
     last_replan_height_m: float = math.nan
     planner_v_ss_mps: float = math.nan
+    last_event_replan_reason: str = ""
+    last_event_replan_height_m: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -130,6 +135,8 @@ class RunRecord:
             "final_plan_kind": self.final_plan_kind or None,
             "last_replan": {"reason": self.last_replan_reason or None,
                             "height_m": _j(self.last_replan_height_m)},
+            "last_event_replan": {"reason": self.last_event_replan_reason or None,
+                                  "height_m": _j(self.last_event_replan_height_m)},
             "planner_v_ss_mps": _j(self.planner_v_ss_mps),
         }
         if timings:
@@ -144,15 +151,22 @@ class RunRecord:
         :class:`~foilpath.sim.results.SimulationResult`)."""
         flown = [p for p in result.plans if math.isfinite(p.active_from_s)]
         replans = [p for p in flown if p.reason != "initial"]
-        last = replans[-1] if replans else None
-        # the first path sample is the state the plan was made from
-        start_alt = (np.asarray(last.plan.path.altitude_m, dtype=float) if last is not None
-                     else np.zeros(0))
+        events = [p for p in replans if p.reason not in ("periodic", "dubins refresh")]
+
+        def start(recs) -> tuple[str, float]:
+            """Reason and start height (first path sample: the planning state) of the
+            last of ``recs``."""
+            if not recs:
+                return "", math.nan
+            alt = np.asarray(recs[-1].plan.path.altitude_m, dtype=float)
+            return str(recs[-1].reason), float(alt[0]) if alt.size else math.nan
+
+        (last_reason, last_h), (event_reason, event_h) = start(replans), start(events)
         return cls(
             **_draw_fields(index, scenario),
             final_plan_kind=_kind(flown[-1].plan) if flown else "",
-            last_replan_reason=last.reason if last is not None else "",
-            last_replan_height_m=float(start_alt[0]) if start_alt.size else math.nan,
+            last_replan_reason=last_reason, last_replan_height_m=last_h,
+            last_event_replan_reason=event_reason, last_event_replan_height_m=event_h,
             impact_north_m=float(result.impact_north_m),
             impact_east_m=float(result.impact_east_m),
             miss_m=float(result.miss_distance_m),

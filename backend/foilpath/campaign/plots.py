@@ -199,9 +199,9 @@ def plot_miss_breakdown(results: list[CampaignResult], path: str | Path,
     """The miss breakdown (:func:`~foilpath.campaign.summary.miss_breakdown`) as a PNG.
 
     One panel per grouping (wind / V_ss, plan kind at the end, fallback flown, last replan
-    height); in each group, one strip per guidance method: every landed run's miss
-    (jittered dots), the median (bar) and P90 (dashed bar), and above the axes the count
-    and into-wind share.
+    height, last event-triggered replan height) and one of notes; in each group, one strip
+    per guidance method: every landed run's miss (jittered dots), the median (bar) and P90
+    (dashed bar), and above the axes the count and into-wind share.
 
     Parameters
     ----------
@@ -220,14 +220,14 @@ def miss_breakdown_figure(results: list[CampaignResult],
                           summaries: list[CampaignSummary] | None = None) -> Figure:
     """The figure :func:`plot_miss_breakdown` writes."""
     sums = summaries or [summarize(r) for r in results]
-    fig = Figure(figsize=(13.0, 9.6), layout="constrained")
+    fig = Figure(figsize=(16.0, 9.6), layout="constrained")
     FigureCanvasAgg(fig)
     landed = [[r for r in res.records if r.landed] for res in results]
     top = max([r.miss_m for rs in landed for r in rs] + [1.0])
     n_m = len(results)
     width = 0.8 / n_m
     for k, dim in enumerate(BREAKDOWN_DIMENSIONS):
-        ax = fig.add_subplot(2, 2, k + 1)
+        ax = fig.add_subplot(2, 3, k + 1)
         labels = []  # union of the groups of every method, in the first one's order
         for s in sums:
             labels += [g.label for g in s.miss_breakdown.groups(dim) if g.label not in labels]
@@ -265,10 +265,27 @@ def miss_breakdown_figure(results: list[CampaignResult],
                        ls="none", alpha=0.6, label=f"{s.guidance}: one dot per landed run")
                 for s in sums]
     names = ", ".join(f"{s.name} [{s.guidance}] ({s.landed_runs} landed)" for s in sums)
-    fig.suptitle(f"miss breakdown: {names}; above each group: runs, share landed into "
-                 "the wind", fontsize=10)
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
+    fig.suptitle(f"miss breakdown: {names}", fontsize=11)
+    notes = fig.add_subplot(2, 3, 6)
+    notes.set_axis_off()
+    notes.legend(handles=handles, loc="upper left", fontsize=9, frameon=False)
+    notes.text(0.0, 0.55, _BREAKDOWN_NOTES, transform=notes.transAxes, ha="left", va="top",
+               fontsize=8.5, linespacing=1.5)
     return fig
+
+
+_BREAKDOWN_NOTES = (
+    "Landed runs only.  Above each group: its runs (n=)\n"
+    "and the share that landed into the wind.\n"
+    "wind / V_ss: wind speed over the base planner airspeed.\n"
+    "plan kind at the end: the last plan that was flown.\n"
+    "fallback flown: any circle or Dubins plan.\n"
+    "last replan height: height above the target's ground\n"
+    "   the last flown replan was planned from (none: only\n"
+    "   the initial plan flew).\n"
+    "last event replan: the same for the last tracking-error\n"
+    "   or circle-retry replan (periodic and Dubins refreshes\n"
+    "   left out).")
 
 
 def _wind_arrow(ax, wind_ne, limit: float, mean_speed: float) -> None:

@@ -32,11 +32,14 @@ does not cover a model error shared by every run.
 
 Miss breakdown and wind-frame bias
 ----------------------------------
-:func:`miss_breakdown` groups the landed runs' misses four ways (:func:`breakdown_labels`):
+:func:`miss_breakdown` groups the landed runs' misses five ways (:func:`breakdown_labels`):
 the wind speed as a fraction of the base scenario's planner V_ss
 (:data:`WIND_FRACTION_EDGES`), the kind of the last plan flown, fallback use (any circle or
-Dubins plan), and the height above the target's ground that the last flown replan was
-planned from (:data:`REPLAN_HEIGHT_EDGES_M`; "none": only the initial plan flew).  Each
+Dubins plan), the height above the target's ground that the last flown replan was
+planned from (:data:`REPLAN_HEIGHT_EDGES_M`; "none": only the initial plan flew), and the
+same height for the last flown replan that an event triggered (Eq. 14 tracking error or a
+circle retry; periodic and Dubins refreshes left out, since they only re-solve the plan
+being flown and happen every period down to the ground).  Each
 group gives its count, median, mean, P90 of the miss and the share of its runs (with wind
 near the ground) that landed into the wind.  :func:`wind_frame_offsets` projects each
 impact's offset from the target on the run's wind: ``along`` positive downwind (the
@@ -78,11 +81,15 @@ REPLAN_HEIGHT_EDGES_M = (100.0, 50.0, 20.0)
 CALM_WIND_MPS = 0.1
 """Runs with a wind under this have no wind direction for the along/cross bias, m/s."""
 
-BREAKDOWN_DIMENSIONS = ("wind_fraction", "final_plan_kind", "fallback", "last_replan_height")
+BREAKDOWN_DIMENSIONS = ("wind_fraction", "final_plan_kind", "fallback", "last_replan_height",
+                        "last_event_replan_height")
 """The groupings of :class:`MissBreakdown`, in order."""
 
 BREAKDOWN_TITLES = {"wind_fraction": "wind / V_ss", "final_plan_kind": "plan kind at the end",
-                    "fallback": "fallback flown", "last_replan_height": "last replan height"}
+                    "fallback": "fallback flown", "last_replan_height": "last replan height",
+                    "last_event_replan_height": "last event replan height"}
+"""Row / axis titles of the groupings (an *event* replan: tracking error or circle retry,
+not a periodic or Dubins refresh)."""
 
 
 def percentile(values, p: float) -> float:
@@ -259,7 +266,7 @@ def _group_order(dim: str) -> list[str]:
             _wind_label(edges[-1], math.inf)]
     if dim == "fallback":
         return ["no", "yes"]
-    if dim == "last_replan_height":
+    if dim in ("last_replan_height", "last_event_replan_height"):
         top, mid, low = REPLAN_HEIGHT_EDGES_M
         return ["none", f">= {top:g} m", f"{mid:g}-{top:g} m", f"{low:g}-{mid:g} m",
                 f"< {low:g} m"]
@@ -279,7 +286,8 @@ def breakdown_labels(r: RunRecord, v_ss_mps: float) -> dict:
                               if math.isfinite(frac) else "n/a"),
             "final_plan_kind": r.final_plan_kind or "none",
             "fallback": "yes" if r.any_fallback else "no",
-            "last_replan_height": _height_label(r.last_replan_height_m)}
+            "last_replan_height": _height_label(r.last_replan_height_m),
+            "last_event_replan_height": _height_label(r.last_event_replan_height_m)}
 
 
 @dataclass(frozen=True)
@@ -319,13 +327,14 @@ class MissGroup:
 
 @dataclass(frozen=True)
 class MissBreakdown:
-    """The landed runs' misses grouped four ways (module docstring).
+    """The landed runs' misses grouped five ways (module docstring).
 
     Attributes
     ----------
     v_ss_mps : float
         The base scenario's planner V_ss, m/s (reference of the wind fraction).
-    wind_fraction, final_plan_kind, fallback, last_replan_height : tuple of MissGroup
+    wind_fraction, final_plan_kind, fallback, last_replan_height, \
+last_event_replan_height : tuple of MissGroup
         In display order; the fixed bins of the wind fraction, fallback and replan height
         are listed even when empty, plan kinds only when flown.
     """
@@ -335,6 +344,7 @@ class MissBreakdown:
     final_plan_kind: tuple = ()
     fallback: tuple = ()
     last_replan_height: tuple = ()
+    last_event_replan_height: tuple = ()
 
     def groups(self, dim: str) -> tuple:
         """The groups of one of :data:`BREAKDOWN_DIMENSIONS`."""
@@ -348,8 +358,10 @@ class MissBreakdown:
                              "planner V_ss; final_plan_kind: kind of the last plan flown; "
                              "fallback: any circle or Dubins plan; last_replan_height: "
                              "height above the target's ground the last flown replan was "
-                             "planned from (none: only the initial plan flew); p90_m: "
-                             "type-7 P90 of the miss"}
+                             "planned from (none: only the initial plan flew); "
+                             "last_event_replan_height: the same for the last flown replan "
+                             "triggered by an event (tracking error, circle retry; not a "
+                             "periodic or Dubins refresh); p90_m: type-7 P90 of the miss"}
         for dim in BREAKDOWN_DIMENSIONS:
             doc[dim] = {g.label: g.to_json() for g in self.groups(dim)}
         return doc
@@ -720,11 +732,13 @@ CSV_COLUMNS = (
     "n_plans", "plan_kinds", "fallback_plans", "fallback", "terrain_strike", "flight_time_s",
     "timed_out", "planner_calls", "planner_mean_s", "planner_median_s", "planner_p95_s",
     "planner_max_s", "wall_time_s", "error", "planner_timed_out", "final_plan_kind",
-    "last_replan_reason", "last_replan_height_m", "planner_v_ss_mps")
+    "last_replan_reason", "last_replan_height_m", "last_event_replan_reason",
+    "last_event_replan_height_m", "planner_v_ss_mps")
 """``miss_m`` / ``miss_ft``: horizontal distance of the impact from the target (empty for a
 timed-out run); ``landed_into_wind`` empty when there was no wind near the ground;
 ``final_plan_kind``, ``last_replan_reason``, ``last_replan_height_m`` (m above the target's
-ground), ``planner_v_ss_mps``: see :class:`~foilpath.campaign.montecarlo.RunRecord`."""
+ground), ``last_event_replan_reason``, ``last_event_replan_height_m``, ``planner_v_ss_mps``:
+see :class:`~foilpath.campaign.montecarlo.RunRecord`."""
 
 
 def csv_row(r: RunRecord) -> list:
@@ -749,7 +763,10 @@ def csv_row(r: RunRecord) -> list:
         "planner_max_s": st["max_s"], "wall_time_s": r.wall_time_s, "error": r.error or "",
         "planner_timed_out": int(r.planner_timed_out),
         "final_plan_kind": r.final_plan_kind, "last_replan_reason": r.last_replan_reason,
-        "last_replan_height_m": r.last_replan_height_m, "planner_v_ss_mps": r.planner_v_ss_mps,
+        "last_replan_height_m": r.last_replan_height_m,
+        "last_event_replan_reason": r.last_event_replan_reason,
+        "last_event_replan_height_m": r.last_event_replan_height_m,
+        "planner_v_ss_mps": r.planner_v_ss_mps,
     }
     return [_csv_cell(vals[c]) for c in CSV_COLUMNS]
 
