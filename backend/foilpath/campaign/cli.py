@@ -2,9 +2,10 @@
 
 :func:`register` adds the ``campaign`` subcommand to the ``foilpath`` parser.  Output:
 ``DIR/summary.json``, ``DIR/runs.csv``, ``DIR/runs.json``, ``DIR/impacts.png``,
-``DIR/solve_times.png`` (each written atomically), a tqdm progress bar on stderr and the
-summary table on stdout.  ``--guidance both`` flies the campaign twice on the same draws
-(Bézier, then baseline) and writes the side-by-side comparison.  Invalid input (the file,
+``DIR/miss_breakdown.png``, ``DIR/solve_times.png`` (each written atomically), a tqdm
+progress bar on stderr and the summary table on stdout.  ``--guidance both`` flies the
+campaign twice on the same draws (Bézier, then baseline) and writes the side-by-side
+comparison.  Invalid input (the file,
 or an ``--out`` that cannot be written, checked before any run is flown):
 ``error: <file>: <field>: <reason>``, exit status 2.  The progress bar is tqdm's on a
 terminal; when stderr is not a terminal (CI logs, pipes) a few plain lines instead.
@@ -31,7 +32,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "campaign", help="fly a Monte Carlo campaign (file or preset) and write its report",
         description="Fly a Monte Carlo campaign (a campaign JSON file or a preset) and write "
-                    "DIR/summary.json, runs.csv, runs.json, impacts.png and solve_times.png. "
+                    "DIR/summary.json, runs.csv, runs.json, impacts.png, miss_breakdown.png "
+                    "and solve_times.png. "
                     f"Presets: {', '.join(preset_names())}.")
     p.add_argument("campaign", metavar="FILE|PRESET", help="campaign JSON file or preset name")
     p.add_argument("-n", "--runs", type=int, help="number of runs (default: the file's)")
@@ -147,7 +149,8 @@ def cmd_campaign(args) -> int:
         first = next(f for s in sums for f in s.failures)
         print(f"{fails} failed run(s); first: run {first['index']} (seed {first['seed']}): "
               f"{first['error']}", file=sys.stderr)
-    print(f"wrote {args.out}/summary.json, runs.csv, runs.json, impacts.png, solve_times.png")
+    print(f"wrote {args.out}/summary.json, runs.csv, runs.json, impacts.png, "
+          "miss_breakdown.png, solve_times.png")
     return 0
 
 

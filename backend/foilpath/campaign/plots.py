@@ -153,8 +153,10 @@ def _wind_frame_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float)
     """Impacts in each run's wind frame: x cross-wind (right of downwind), y along-wind
     (downwind up), with the CEP circles and the along/cross bias."""
     colour = _COLOURS.get(s.guidance, "tab:purple")
+    outside = 0
     for label, sel, marker, col in _marker_groups(colour):
         along, cross = wind_frame_offsets([r for r in res.records if sel(r)], s.target_ne)
+        outside += int(np.sum(np.maximum(np.abs(along), np.abs(cross)) > limit))
         if along.size:
             ax.scatter(cross, along, s=14, marker=marker, color=col, alpha=0.75,
                        label=f"{label} ({along.size})", linewidths=1.0)
@@ -184,7 +186,8 @@ def _wind_frame_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float)
     ax.set_ylabel("along-wind offset, + downwind (m)")
     ax.secondary_xaxis("top", functions=(_m_to_ft, _ft_to_m)).set_xlabel("cross (ft)")
     ax.secondary_yaxis("right", functions=(_m_to_ft, _ft_to_m)).set_ylabel("along (ft)")
-    ax.set_title(f"in each run's wind frame ({s.bias_runs} runs with wind): bias "
+    extra = f", {outside} outside the frame" if outside else ""
+    ax.set_title(f"in each run's wind frame ({s.bias_runs} runs with wind{extra}): bias "
                  f"{_fmt(b_a)} m along, {_fmt(b_c)} m cross", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
               framealpha=0.85)
@@ -248,6 +251,9 @@ def miss_breakdown_figure(results: list[CampaignResult],
                     ax.hlines(g.p90_m, x - 0.42 * width, x + 0.42 * width, color="k", lw=1.2,
                               ls="--")
                 n = g.runs if g is not None else 0
+                if math.isfinite(s.cep50_m):
+                    ax.hlines(s.cep50_m, x - 0.5 * width, x + 0.5 * width, color=col, lw=1,
+                              ls=":")
                 into = (f"{100 * g.into_wind_fraction:.0f}%" if g is not None
                         and math.isfinite(g.into_wind_fraction) else "-")
                 ax.text(x, 1.0, f"n={n}\n{into}", transform=ax.get_xaxis_transform(),
@@ -261,6 +267,9 @@ def miss_breakdown_figure(results: list[CampaignResult],
                                                " m/s)" if dim == "wind_fraction" else ""))
     handles = [Line2D([], [], color="k", lw=2, label="group median"),
                Line2D([], [], color="k", lw=1.2, ls="--", label="group P90")]
+    handles += [Line2D([], [], color=_COLOURS.get(s.guidance, "tab:purple"), lw=1, ls=":",
+                       label=f"{s.guidance}: CEP50 of all landed runs {s.cep50_m:.1f} m")
+                for s in sums]
     handles += [Line2D([], [], color=_COLOURS.get(s.guidance, "tab:purple"), marker="o",
                        ls="none", alpha=0.6, label=f"{s.guidance}: one dot per landed run")
                 for s in sums]
