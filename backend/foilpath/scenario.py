@@ -265,6 +265,7 @@ class VehicleSpec(_Model):
     v_z_mps: float | None = Field(None, gt=0.1, le=50.0)
     k_yr_m_per_rad: float | None = Field(None, ge=0.0, le=100.0)
     yaw_rate_max_rad_s: float | None = Field(None, gt=0.01, le=5.0)
+    turn_polar: tuple[float, float, float, float] | None = None
 
 
 class PlannerSpec(_Model):
@@ -292,6 +293,7 @@ class PlannerSpec(_Model):
     reach_rule: Literal["eq12", "fap"] | None = None
     best_effort: Literal["closest", "into_wind"] | None = None
     drop_zone_guesses: bool | None = None
+    turn_dependent_speed: bool | None = None
     kinematics: VehicleSpec | None = Field(
         None, description="the planner's kinematic model (the 6DOF plant stays the "
                           "reference vehicle)")

@@ -31,6 +31,17 @@ model itself it already follows a constant-rate turn with almost no lag; the pap
 t_pre = 1.4 s then makes the vehicle lead the plan by ≈ 1.4 s.  The preturn exists for
 the lag of the real (6DOF) vehicle that Eq. 16 leaves out; its value should be checked in
 closed loop with the project's 6DOF plant.
+
+Turn models (``control.turn_model``): Eq. 16 with the Euler step (the paper's; default),
+Eq. 16 sampled exactly (ZOH, as identified), or the third-order model identified from
+the plant's brake steps.  The third-order model's state is
+x = [ψ, r_k, r_{k−1}, r_{k−2}, u_{k−1}, u_{k−2}]: the controller keeps the measured rates
+of its last two updates and the δ_a the plant received over them, which it knows by
+replaying its own saturated commands through the brakes' slew-rate limit
+(``TurnDynamics.rate_max_per_s``, split into right/left brake as the simulator does).
+That history survives :meth:`MPCController.reset` (a plan switch) and is started afresh
+when time goes backwards (a new run) — the first update assumes steady flight at the
+measured rate with the brakes up.
 """
 
 from __future__ import annotations
@@ -223,7 +234,7 @@ class MPCConfig:
     Attributes
     ----------
     turn_model : TurnModel
-        Eq. 16 model (τ_T, B).
+        Eq. 16 model (τ_T, B; Euler or ZOH) or the third-order model.
     dt_s : float
         Model and control step Δ, s (0.02 s: the 50 Hz simulation step).
     horizon_s : float
@@ -247,7 +258,9 @@ class MPCConfig:
     u_max: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.dt_s < 2.0 * self.turn_model.tau_t_s):
+        if not self.dt_s > 0.0:
+            raise ValueError(f"dt_s must be positive, got {self.dt_s!r}")
+        if self.turn_model.needs_euler_step_bound and not self.dt_s < 2.0 * self.turn_model.tau_t_s:
             raise ValueError("dt_s must be in (0, 2 tau_T) for the Euler model of Eq. 16")
         if not self.horizon_s >= self.dt_s:
             raise ValueError("horizon_s must be at least one step")
@@ -286,7 +299,7 @@ class MPCGains:
     ----------
     config : MPCConfig
     A, B, C : ndarray
-        Discrete turn model (Eq. 16, Euler, step Δ).
+        Discrete turn model (``TurnModel.discrete``, step Δ).
     K_CA, K_CAB : ndarray
         Prediction matrices (Eqs. 17–18).
     gain : ndarray (H_p, H_p)
@@ -294,7 +307,9 @@ class MPCGains:
     g : ndarray (H_p,)
         Its first row.
     k_psi, k_r : float
-        u_k = g·ψ_des − k_psi ψ − k_r r.
+        u_k = g·ψ_des − k_psi ψ − k_r r (the first two entries of ``k_x``).
+    k_x : ndarray (nx,)
+        u_k = g·ψ_des − k_x·x_k (the whole state, third-order model included).
     offsets, offsets0 : ndarray
         t_pre + jΔ, j = 1…H_p (s), and the same with 0 in front.
     """
@@ -311,6 +326,7 @@ class MPCGains:
     k_r: float
     offsets: np.ndarray
     offsets0: np.ndarray
+    k_x: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
 _GAINS: dict = {}
@@ -333,7 +349,8 @@ def mpc_gains(config: MPCConfig) -> MPCGains:
     offsets = config.preturn_s + config.dt_s * np.arange(1, n + 1)
     gains = MPCGains(config, _frozen(A), _frozen(B), _frozen(C), _frozen(K_CA),
                      _frozen(K_CAB), _frozen(gain), _frozen(g), float(kx[0]), float(kx[1]),
-                     _frozen(offsets), _frozen(np.concatenate(([0.0], offsets))))
+                     _frozen(offsets), _frozen(np.concatenate(([0.0], offsets))),
+                     _frozen(kx))
     with _GAINS_LOCK:
         return _GAINS.setdefault(config, gains)
 
@@ -367,10 +384,17 @@ class MPCController:
         self._g = gains.g
         self._kpsi, self._kr = gains.k_psi, gains.k_r
         self._offsets, self._offsets0 = gains.offsets, gains.offsets0
+        dyn = config.turn_model.dynamics
+        self._arx = dyn is not None
+        if self._arx:
+            self._kx = gains.k_x
+            self._slew = dyn.rate_max_per_s * config.dt_s
+        self._hist_t: float | None = None
         self.reset()
 
     def reset(self) -> None:
-        """Forget the held command (start of a run)."""
+        """Forget the held command (start of a run, or a new plan).  The third-order
+        model's rate and input history is kept (module docstring)."""
         self.delta_a = 0.0
         self.t_last: float | None = None
         self.n_updates = 0
@@ -443,9 +467,37 @@ class MPCController:
             psi_des = self.desired_horizon(t, desired)
             ref = float(psi_des[0])
         psi_u = ref + _wrap(psi - ref)
-        u = float(self._g @ psi_des) - self._kpsi * psi_u - self._kr * r
         m = self.config.u_max
+        if self._arx:
+            return self._command_arx(t, psi_u, r, psi_des, m)
+        u = float(self._g @ psi_des) - self._kpsi * psi_u - self._kr * r
         u = m if u > m else (-m if u < -m else u)
+        self.delta_a = u
+        self.t_last = t
+        self.n_updates += 1
+        return u
+
+    def _command_arx(self, t: float, psi_u: float, r: float, psi_des: np.ndarray,
+                     m: float) -> float:
+        """Third-order model: u_k = g·ψ_des − k_x·[ψ, r, r₁, r₂, u₁, u₂], then the rate and
+        applied-input history (brakes replayed through the slew limit) is advanced."""
+        if self._hist_t is None or t < self._hist_t - 1e-9:
+            self._r1 = self._r2 = r
+            self._u1 = self._u2 = 0.0
+            self._brakes = [0.0, 0.0]
+        kx = self._kx
+        u = (float(self._g @ psi_des) - kx[0] * psi_u - kx[1] * r - kx[2] * self._r1
+             - kx[3] * self._r2 - kx[4] * self._u1 - kx[5] * self._u2)
+        u = m if u > m else (-m if u < -m else u)
+        s = self._slew
+        bl, br = self._brakes
+        cl, cr = (-u, 0.0) if u < 0.0 else (0.0, u)
+        bl += max(-s, min(s, cl - bl))
+        br += max(-s, min(s, cr - br))
+        self._brakes = [bl, br]
+        self._r2, self._r1 = self._r1, r
+        self._u2, self._u1 = self._u1, br - bl
+        self._hist_t = t
         self.delta_a = u
         self.t_last = t
         self.n_updates += 1

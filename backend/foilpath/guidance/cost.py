@@ -10,6 +10,20 @@ heading), so the plan that is returned is exactly the one that was checked.
 
 Everything is in SI units (m, s, rad) in the local (north, east) frame; altitude up
 above the target's ground level.
+
+Turn-dependent speeds (``turn_polar`` on, ``PlannerConfig.turn_dependent_speed``): the
+path's geometry, headings and yaw-rate constraints are those of the constant-airspeed
+model (V_ss), but each segment is then flown at the steady-turn airspeed and sink of
+the 6DOF plant, V_h(ψ̇) = V_ss + a1|ψ̇| + a2 ψ̇² and V_z(ψ̇) = V_z + b1|ψ̇| + b2 ψ̇²
+(|ψ̇| clipped at ψ̇_max; ``vehicle.identify``).  The yaw rate ψ̇ of a segment on a fixed
+ground track depends on the speed it is flown at: with ψ̇_ss and V_g,ss the constant-
+airspeed values, ψ̇ = ψ̇_ss V_g(V_h(ψ̇)) / V_g,ss (the heading change is fixed by the
+track, the time scales with 1/V_g), solved by two fixed-point steps (a contraction:
+|dV_h/dψ̇| ψ̇ / V_h ≤ 0.4 for the reference vehicle).  The segment time is then
+seg / V_g(V_h(ψ̇)) and the altitude lost V_z(ψ̇) times it, which replaces the V_z Δt +
+k_yr Δψ of Eq. 7.  Final-approach segments keep the constant-airspeed time (their
+ground speed comes from the problem, and they are straight but for the FAP corner) and
+lose V_z(ψ̇) per second.
 """
 
 from __future__ import annotations
@@ -172,8 +186,11 @@ def control_points(x, nc, start, course_unit, fap, downwind_unit):
 G_START, G_COURSE, G_FAP, G_DOWN, G_TARGET, G_WIND = 0, 1, 2, 3, 4, 5
 # entries of the ``scal`` argument of evaluate_packed
 (S_V, S_VZ, S_KYR, S_Z0, S_PSI0, S_FA_SPEED, S_FA_HEADING, S_BUFFER, S_ZR, S_KM, S_KCP,
- S_HN0, S_HE0, S_HDN, S_HDE, S_HEADINGS) = range(16)
-N_SCAL = 16
+ S_HN0, S_HE0, S_HDN, S_HDE, S_HEADINGS, S_TURN, S_VH1, S_VH2, S_VZ1, S_VZ2,
+ S_RATE_CAP) = range(22)
+N_SCAL = 22
+"""S_TURN > 0 switches the turn-dependent speeds on; S_VH1, S_VH2, S_VZ1, S_VZ2 are the
+turn polar's a1, a2, b1, b2 and S_RATE_CAP the |ψ̇| it is clipped at (rad/s)."""
 
 
 @nb.njit(cache=True)
@@ -186,14 +203,23 @@ def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out):
                           scal[S_KYR], scal[S_Z0], scal[S_PSI0], scal[S_FA_SPEED],
                           scal[S_FA_HEADING], n_fa, heights, scal[S_HN0], scal[S_HE0],
                           scal[S_HDN], scal[S_HDE], scal[S_BUFFER], scal[S_ZR], scal[S_KM],
-                          scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0)
+                          scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0, scal[S_TURN] > 0.0,
+                          scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP])
+
+
+@nb.njit(cache=True, inline="always")
+def _polar(r, v0, c1, c2, r_cap):
+    """v0 + c1 a + c2 a², a = min(|r|, r_cap): the turn polar's speed at yaw rate r."""
+    a = min(abs(r), r_cap)
+    return v0 + a * (c1 + a * c2)
 
 
 @nb.njit(cache=True)
 def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target, wind,
                    v_air, v_z, k_yr, z0, psi0, fa_speed, fa_heading, n_fa,
                    heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r, k_m, k_cp, path, out,
-                   headings=True):
+                   headings=True, turn_polar=False, vh1=0.0, vh2=0.0, vz1=0.0, vz2=0.0,
+                   rate_cap=1.0):
     """Evaluate one candidate chain (Eqs. 6-11); fills ``path`` and ``out``.
 
     Parameters
@@ -232,6 +258,12 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     headings : bool
         Fill the heading column of ``path`` (the optimiser's evaluations skip it: the
         cost and constraints need only the angles between successive air velocities).
+    turn_polar : bool
+        Turn-dependent airspeed and sink (module docstring) instead of V_ss and k_yr.
+    vh1, vh2, vz1, vz2 : float
+        The turn polar's a1, a2 (m/rad, m s/rad²) of V_h(ψ̇) and b1, b2 of V_z(ψ̇).
+    rate_cap : float
+        |ψ̇| at which the polar is clipped, rad/s.
 
     Returns
     -------
@@ -362,8 +394,12 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     path[0, COL_Z] = z0
     psi0_n = v_air * math.cos(psi0)
     psi0_e = v_air * math.sin(psi0)
+    t_ss_k = 0.0  # constant-airspeed time of row k (path[k, COL_T] before any rewrite)
+    dt_prev_ss = 0.0
+    t_turn = 0.0
     for k in range(n_rows - 1):
-        dt_k = path[k + 1, COL_T] - path[k, COL_T]
+        t_ss_next = path[k + 1, COL_T]
+        dt_k = t_ss_next - t_ss_k
         turn = 0.0
         if k == 0:
             dpsi = _angle_between(air_n[0], air_e[0], psi0_n, psi0_e, v_air)
@@ -377,8 +413,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                 out[OUT_SIZE] = rate
         else:
             dpsi = _angle_between(air_n[k], air_e[k], air_n[k - 1], air_e[k - 1], v_air)
-            dt_prev = path[k, COL_T] - path[k - 1, COL_T]
-            dt_half = 0.5 * (dt_prev + dt_k)
+            dt_half = 0.5 * (dt_prev_ss + dt_k)
             if dt_half > 1e-9:
                 rate = dpsi / dt_half
             elif dpsi > 1e-9:
@@ -397,8 +432,31 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                 if rate > out[g]:
                     out[g] = rate
             turn = dpsi
-        z = z - v_z * dt_k - k_yr * turn
+        if turn_polar:
+            dt_new = dt_k
+            r_k = rate
+            if k < n_curve_rows - 1 and rate > 0.0 and dt_k > 0.0:
+                dn = path[k + 1, COL_N] - path[k, COL_N]
+                de = path[k + 1, COL_E] - path[k, COL_E]
+                seg = _norm(dn, de)
+                gn = dn / seg
+                ge = de / seg
+                vg_ss = seg / dt_k
+                for _it in range(2):
+                    _an, _ae, vg, ok = _air_velocity(gn, ge, w_n, w_e,
+                                                     _polar(r_k, v_air, vh1, vh2, rate_cap))
+                    if not ok:
+                        vg = 0.1
+                    r_k = rate * vg / vg_ss
+                dt_new = seg / vg
+            t_turn += dt_new
+            path[k + 1, COL_T] = t_turn
+            z = z - _polar(r_k, v_z, vz1, vz2, rate_cap) * dt_new
+        else:
+            z = z - v_z * dt_k - k_yr * turn
         path[k + 1, COL_Z] = z
+        dt_prev_ss = dt_k
+        t_ss_k = t_ss_next
 
     # terrain clearance of every sample at its predicted altitude
     min_margin = 1e30

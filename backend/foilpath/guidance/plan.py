@@ -147,6 +147,10 @@ class PlannerConfig:
         On (Foilpath): after the paper's N_C = 3 tier, the drop-zone pattern guesses of
         ``planner.energy_guesses`` (downwind leg, base leg, racetrack) are tried before the
         fallback.  Off: the paper's tiers only (Sec. II.F, Fig. 8).
+    turn_dependent_speed : bool
+        On: the Bézier kernel times and sinks each path segment with the vehicle's
+        steady-turn polar V_h(ψ̇), V_z(ψ̇) (``KinematicParams.turn_polar``; docs/vehicle.md)
+        instead of V_ss and V_z + k_yr |ψ̇| (Eqs. 6-7).  Off (default): the paper's model.
     """
 
     n_per_curve: int = 50
@@ -171,6 +175,7 @@ class PlannerConfig:
     reach_rule: str = "fap"
     best_effort: str = "closest"
     drop_zone_guesses: bool = True
+    turn_dependent_speed: bool = False
 
     def __post_init__(self) -> None:
         if not (1.0 <= self.yaw_rate_margin < 10.0):

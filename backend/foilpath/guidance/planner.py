@@ -161,6 +161,10 @@ class _Evaluator:
         scal[K.S_FA_SPEED], scal[K.S_FA_HEADING] = prob.final_speed_mps, prob.final_heading_rad
         scal[K.S_BUFFER], scal[K.S_ZR] = cfg.clearance_buffer_m, cfg.z_r_m
         scal[K.S_KM], scal[K.S_KCP] = cfg.k_m, cfg.k_cp
+        if cfg.turn_dependent_speed:
+            scal[K.S_TURN] = 1.0
+            scal[K.S_VH1], scal[K.S_VH2], scal[K.S_VZ1], scal[K.S_VZ2] = prm.turn_polar
+            scal[K.S_RATE_CAP] = prm.yaw_rate_max_rad_s
         heights, scal[K.S_HN0], scal[K.S_HE0], scal[K.S_HDN], scal[K.S_HDE] = hf.kernel_args
         self.scal = scal
         self.heights = heights

@@ -22,7 +22,16 @@ actuators, in still air, and fits
   (scipy.optimize.least_squares) of the model's r against the plant's heading rate over
   brake-step responses, driven by the brake deflection the actuator actually achieved
   (so τ_T does not contain the actuator's rate limit, which the simulator models
-  separately).
+  separately);
+* the turn polar V_h(ψ̇), V_z(ψ̇) — horizontal airspeed and sink rate of the steady turns
+  against |ψ̇|, each a quadratic through the straight glide (V_ss, V_z):
+  V_h = V_ss + a1|ψ̇| + a2 ψ̇², V_z = V_z + b1|ψ̇| + b2 ψ̇² (linear least squares of the
+  ten turns); the planner's turn-dependent kinematics (``PlannerConfig.turn_dependent_speed``)
+  use it instead of V_ss and k_yr;
+* a third-order turn model (``TurnDynamics``) for the MPC,
+  ψ̇/δ_a = B (1 + b1 s + b2 s²)/((1 + τ s)(1 + 2ζ s/ω + s²/ω²)), fitted to the same
+  brake steps as τ_T, B (output error, ZOH sampling via ``scipy.signal.cont2discrete``,
+  same input: the achieved δ_a).
 
 A brake "step" commands one brake from 0 to |δ_a| (the other stays up), so δ_s = |δ_a|/2
 as in flight.  The shipped values for the reference vehicle are
@@ -39,7 +48,9 @@ import numpy as np
 from scipy import optimize
 
 from foilpath.vehicle import sixdof as sd
-from foilpath.vehicle.parameters import KinematicParams
+from scipy import signal
+
+from foilpath.vehicle.parameters import KinematicParams, TurnDynamics
 from foilpath.vehicle.reference import (
     REFERENCE_FIT,
     REFERENCE_VEHICLE,
@@ -51,7 +62,7 @@ from foilpath.vehicle.reference import (
 )
 
 __all__ = ["REFERENCE_FIT", "IdentificationResult", "StepResponse", "identify",
-           "turn_model_response"]
+           "third_order_response", "turn_model_response"]
 
 TURN_LEVELS = (0.2, 0.4, 0.6, 0.8, 1.0)
 """|δ_a| of the steady turns (each flown right and left)."""
@@ -120,6 +131,15 @@ class IdentificationResult:
         The steady turns (right and left at each of ``TURN_LEVELS``).
     steps : tuple of StepResponse
         The brake-step responses.
+    turn_polar : tuple of 4 float
+        (a1, a2, b1, b2) of V_h(ψ̇) = V_ss + a1|ψ̇| + a2 ψ̇², V_z(ψ̇) = V_z + b1|ψ̇| + b2 ψ̇²
+        (m/s per rad/s, m/s per (rad/s)²).
+    turn_polar_vh_rms_mps, turn_polar_vz_rms_mps : float
+        RMS residuals of the two quadratics over the steady turns, m/s.
+    turn_dynamics : TurnDynamics or None
+        Third-order turn model fitted to the brake steps.
+    turn_dynamics_rms_rad_s : float
+        Its RMS heading-rate error over all steps, rad/s.
     """
 
     vehicle: str
@@ -137,19 +157,33 @@ class IdentificationResult:
     step_rms_rad_s: float
     turns: tuple = ()
     steps: tuple = ()
+    turn_polar: tuple = (0.0, 0.0, 0.0, 0.0)
+    turn_polar_vh_rms_mps: float = 0.0
+    turn_polar_vz_rms_mps: float = 0.0
+    turn_dynamics: TurnDynamics | None = None
+    turn_dynamics_rms_rad_s: float = math.nan
 
     @property
     def kinematic(self) -> KinematicParams:
         """The planner's parameters, with the path-following k_yr,path (clipped at 0)."""
         return KinematicParams(v_ss_mps=self.v_ss_mps, v_z_mps=self.v_z_mps,
                                k_yr_m_per_rad=max(0.0, self.k_yr_path_m_per_rad),
-                               yaw_rate_max_rad_s=self.yaw_rate_max_rad_s)
+                               yaw_rate_max_rad_s=self.yaw_rate_max_rad_s,
+                               turn_polar=self.turn_polar)
 
     @property
     def fit(self) -> VehicleFit:
-        """Planner + MPC parameters as a ``VehicleFit`` (the form of ``REFERENCE_FIT``)."""
+        """Planner + MPC parameters as a ``VehicleFit`` (the form of ``REFERENCE_FIT``:
+        Eq. 16 with the Euler step, no third-order model)."""
         return VehicleFit(kinematic=self.kinematic, tau_t_s=self.tau_t_s,
                           turn_gain_rad_s=self.turn_gain_rad_s)
+
+    @property
+    def fit_third_order(self) -> VehicleFit:
+        """As :attr:`fit`, with the third-order turn model for the MPC."""
+        return VehicleFit(kinematic=self.kinematic, tau_t_s=self.tau_t_s,
+                          turn_gain_rad_s=self.turn_gain_rad_s,
+                          turn_dynamics=self.turn_dynamics)
 
     def summary(self) -> str:
         """Human-readable multi-line summary (CLI)."""
@@ -166,8 +200,19 @@ class IdentificationResult:
             f"(rms {self.k_yr_path_rms_m_per_rad:.3f} m/rad; the planner's value)",
             f"turn model:     tau_T = {self.tau_t_s:.4f} s, B = {self.turn_gain_rad_s:.4f} "
             f"rad/s (rms {self.step_rms_rad_s:.4f} rad/s)",
-            "steady turns (delta_a, psi_dot rad/s, V_h m/s, V_z m/s, bank deg):",
+            f"turn polar:     V_h = V_ss {self.turn_polar[0]:+.4f}|r| {self.turn_polar[1]:+.4f}r^2 "
+            f"m/s (rms {self.turn_polar_vh_rms_mps:.4f} m/s), V_z = V_z "
+            f"{self.turn_polar[2]:+.4f}|r| {self.turn_polar[3]:+.4f}r^2 m/s "
+            f"(rms {self.turn_polar_vz_rms_mps:.4f} m/s), r in rad/s",
         ]
+        td = self.turn_dynamics
+        if td is not None:
+            lines.append(
+                f"3rd-order turn: B = {td.gain_rad_s:.4f} rad/s, b1 = {td.b1_s:.4f} s, "
+                f"b2 = {td.b2_s2:.4f} s^2, tau = {td.tau_s:.4f} s, zeta = {td.zeta:.4f}, "
+                f"omega = {td.omega_rad_s:.4f} rad/s "
+                f"(rms {self.turn_dynamics_rms_rad_s:.4f} rad/s)")
+        lines.append("steady turns (delta_a, psi_dot rad/s, V_h m/s, V_z m/s, bank deg):")
         for t in self.turns:
             lines.append(f"  {t.delta_a:+.2f}  {t.yaw_rate_rad_s:+.4f}  "
                          f"{t.horizontal_speed_mps:.3f}  {t.sink_rate_mps:.3f}  "
@@ -189,6 +234,15 @@ class IdentificationResult:
             "tau_t_s": self.tau_t_s,
             "turn_gain_rad_s": self.turn_gain_rad_s,
             "step_rms_rad_s": self.step_rms_rad_s,
+            "turn_polar": {"a1_m_per_rad": self.turn_polar[0],
+                           "a2_m_s_per_rad2": self.turn_polar[1],
+                           "b1_m_per_rad": self.turn_polar[2],
+                           "b2_m_s_per_rad2": self.turn_polar[3],
+                           "v_h_rms_mps": self.turn_polar_vh_rms_mps,
+                           "v_z_rms_mps": self.turn_polar_vz_rms_mps},
+            "turn_dynamics": (None if self.turn_dynamics is None
+                              else {**self.turn_dynamics.to_json(),
+                                    "rms_rad_s": self.turn_dynamics_rms_rad_s}),
             "turns": [t.to_json() for t in self.turns],
             "steps": [{"delta_a": s.delta_a, "rms_error_rad_s": s.rms_error_rad_s}
                       for s in self.steps],
@@ -239,6 +293,49 @@ def turn_model_response(delta_a: np.ndarray, dt: float, tau_t_s: float,
     return r
 
 
+def third_order_response(delta_a: np.ndarray, dt: float, dynamics: TurnDynamics
+                         ) -> np.ndarray:
+    """Heading rate of the third-order model (``TurnDynamics``) from rest, ZOH-sampled.
+
+    Parameters
+    ----------
+    delta_a : ndarray (n,)
+        Applied asymmetric brake over each step.
+    dt : float
+        Sampling period, s.
+    dynamics : TurnDynamics
+
+    Returns
+    -------
+    ndarray (n + 1,)
+        ψ̇ at the n + 1 sample times, rad/s (0 at the first).
+    """
+    num, den = dynamics.transfer_function()
+    numd, dend, _ = signal.cont2discrete((num, den), dt, method="zoh")
+    u = np.concatenate([np.asarray(delta_a, dtype=float), [0.0]])
+    return signal.lfilter(np.asarray(numd, dtype=float).ravel(), np.asarray(dend).ravel(), u)
+
+
+THIRD_ORDER_START = (0.75, 0.4, 0.3, 0.6, 0.5, 4.0)
+"""Start of the third-order fit (B, b1, b2, τ, ζ, ω)."""
+
+
+def _fit_third_order(records, dt: float, rate_max: float) -> tuple[TurnDynamics, float]:
+    def make(z):
+        return TurnDynamics(*(float(v) for v in z), rate_max_per_s=float(rate_max))
+
+    def resid(z):
+        d = make(z)
+        return np.concatenate([third_order_response(da, dt, d) - psid
+                               for _lvl, da, psid in records])
+
+    sol = optimize.least_squares(resid, np.array(THIRD_ORDER_START),
+                                 bounds=([0.05, -5.0, -5.0, 1e-3, 0.05, 0.3],
+                                         [5.0, 5.0, 5.0, 20.0, 3.0, 40.0]),
+                                 xtol=1e-10, ftol=1e-10, gtol=1e-10)
+    return make(sol.x), float(np.sqrt(np.mean(sol.fun ** 2)))
+
+
 def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
              rate_max: float = sd.ACTUATOR_RATE_MAX, step_hold_s: float = 12.0,
              pre_step_s: float = 1.0) -> IdentificationResult:
@@ -280,6 +377,14 @@ def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
                         for t in turns])
     k_path = float(np.mean(per_rad))
     k_path_rms = float(np.sqrt(np.mean((per_rad - k_path) ** 2)))
+    basis = np.column_stack([rates, rates ** 2])
+    vh_extra = np.array([t.horizontal_speed_mps for t in turns]) - v_ss
+    vz_extra = np.array([t.sink_rate_mps for t in turns]) - v_z
+    cv, *_ = np.linalg.lstsq(basis, vh_extra, rcond=None)
+    cz, *_ = np.linalg.lstsq(basis, vz_extra, rcond=None)
+    polar = (float(cv[0]), float(cv[1]), float(cz[0]), float(cz[1]))
+    vh_rms = float(np.sqrt(np.mean((vh_extra - basis @ cv) ** 2)))
+    vz_rms = float(np.sqrt(np.mean((vz_extra - basis @ cz) ** 2)))
     full = [abs(t.yaw_rate_rad_s) for t in turns if abs(abs(t.delta_a) - 1.0) < 1e-12]
     psi_dot_max = float(np.mean(full))
 
@@ -311,11 +416,14 @@ def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
                      model_yaw_rate_rad_s=turn_model_response(da, dt, tau, gain))
         for lvl, da, psid in records)
     step_rms = float(np.sqrt(np.mean(sol.fun ** 2)))
+    dyn, dyn_rms = _fit_third_order(records, dt, rate_max)
 
     return IdentificationResult(
         vehicle=p.name, dt_s=float(dt), rate_max_per_s=float(rate_max),
         v_ss_mps=float(v_ss), v_z_mps=float(v_z), yaw_rate_max_rad_s=psi_dot_max,
         k_yr_m_per_rad=k_yr, k_yr_rms_mps=k_rms, k_yr_path_m_per_rad=k_path,
         k_yr_path_rms_m_per_rad=k_path_rms, tau_t_s=tau, turn_gain_rad_s=gain,
-        step_rms_rad_s=step_rms, turns=turns, steps=steps,
+        step_rms_rad_s=step_rms, turns=turns, steps=steps, turn_polar=polar,
+        turn_polar_vh_rms_mps=vh_rms, turn_polar_vz_rms_mps=vz_rms, turn_dynamics=dyn,
+        turn_dynamics_rms_rad_s=dyn_rms,
     )

@@ -38,7 +38,7 @@ from foilpath.vehicle.apparent_mass import (
     CanopyGeometry,
     lissaman_brown,
 )
-from foilpath.vehicle.parameters import KinematicParams
+from foilpath.vehicle.parameters import KinematicParams, TurnDynamics
 
 G0 = 9.80665
 """Standard gravity, m/s²."""
@@ -580,26 +580,57 @@ class VehicleFit:
         Turn time constant τ_T of the MPC turn model (Eq. 16), s.
     turn_gain_rad_s : float
         Control sensitivity B of Eq. 16, rad/s per unit δ_a.
+    turn_discretisation : {"euler", "zoh"}
+        How the MPC samples Eq. 16: ``"euler"`` as printed in the paper (default),
+        ``"zoh"`` exactly, the way τ_T and B were identified.
+    turn_dynamics : TurnDynamics or None
+        Optional third-order turn model (``identify``); when given the MPC
+        (``TurnModel.from_fit``) uses it instead of Eq. 16.
     """
 
     kinematic: KinematicParams
     tau_t_s: float
     turn_gain_rad_s: float
+    turn_discretisation: str = "euler"
+    turn_dynamics: TurnDynamics | None = None
+
+    def __post_init__(self) -> None:
+        if self.turn_discretisation not in ("euler", "zoh"):
+            raise ValueError("turn_discretisation must be 'euler' or 'zoh', "
+                             f"got {self.turn_discretisation!r}")
 
     def to_json(self) -> dict:
         k = self.kinematic
-        return {"v_ss_mps": k.v_ss_mps, "v_z_mps": k.v_z_mps,
-                "k_yr_m_per_rad": k.k_yr_m_per_rad, "yaw_rate_max_rad_s": k.yaw_rate_max_rad_s,
-                "tau_t_s": self.tau_t_s, "turn_gain_rad_s": self.turn_gain_rad_s}
+        d = {"v_ss_mps": k.v_ss_mps, "v_z_mps": k.v_z_mps,
+             "k_yr_m_per_rad": k.k_yr_m_per_rad, "yaw_rate_max_rad_s": k.yaw_rate_max_rad_s,
+             "turn_polar": list(k.turn_polar),
+             "tau_t_s": self.tau_t_s, "turn_gain_rad_s": self.turn_gain_rad_s,
+             "turn_discretisation": self.turn_discretisation}
+        if self.turn_dynamics is not None:
+            d["turn_dynamics"] = self.turn_dynamics.to_json()
+        return d
 
 
 REFERENCE_FIT = VehicleFit(
     kinematic=KinematicParams(v_ss_mps=7.560, v_z_mps=4.110, k_yr_m_per_rad=3.377,
-                              yaw_rate_max_rad_s=0.7600),
+                              yaw_rate_max_rad_s=0.7600,
+                              turn_polar=(-2.495, -0.3512, 1.815, 0.2942)),
     tau_t_s=0.07066,
     turn_gain_rad_s=0.7487,
 )
 """Identified from ``REFERENCE_VEHICLE`` by ``identify.identify()`` at dt = 0.02 s, brake
 rate limit 1.5 /s (k_yr is the path-following k_yr,path; the sink-rate slope is 1.999
-m/s per rad/s); re-checked by
-``tests/test_identify.py``."""
+m/s per rad/s; the turn polar is used by the planner only with
+``PlannerConfig.turn_dependent_speed``); re-checked by ``tests/test_identify.py``."""
+
+REFERENCE_TURN_DYNAMICS = TurnDynamics(gain_rad_s=0.7766, b1_s=0.3829, b2_s2=0.2811,
+                                       tau_s=0.6558, zeta=0.4758, omega_rad_s=4.278,
+                                       rate_max_per_s=1.5)
+"""Third-order turn model of ``REFERENCE_VEHICLE`` (``identify.identify()``, dt = 0.02 s;
+rms 0.019 rad/s over the brake steps against 0.050 for Eq. 16)."""
+
+REFERENCE_FIT_ZOH = replace(REFERENCE_FIT, turn_discretisation="zoh")
+"""``REFERENCE_FIT`` with the MPC sampling Eq. 16 exactly (ZOH), as it was identified."""
+
+REFERENCE_FIT_THIRD_ORDER = replace(REFERENCE_FIT, turn_dynamics=REFERENCE_TURN_DYNAMICS)
+"""``REFERENCE_FIT`` with the MPC on the third-order turn model."""
