@@ -9,18 +9,22 @@ import math
 import numpy as np
 import pytest
 
+from foilpath.cli import main as cli_main
 from foilpath.vehicle import sixdof as sd
 from foilpath.vehicle.identify import (
     REFERENCE_FIT,
     IdentificationResult,
     identify,
+    third_order_response,
     turn_model_response,
 )
-from foilpath.vehicle.parameters import KinematicParams
+from foilpath.vehicle.parameters import KinematicParams, TurnDynamics
 from foilpath.vehicle.reference import (
+    REFERENCE_TURN_DYNAMICS,
     REFERENCE_VEHICLE,
     initial_state,
     params_array,
+    steady_turn,
 )
 
 
@@ -150,3 +154,80 @@ def test_result_serialises_and_summarises(result):
     s = result.summary()
     assert f"{result.k_yr_m_per_rad:.4f}" in s and f"{result.tau_t_s:.4f}" in s
     assert REFERENCE_FIT.to_json()["tau_t_s"] == REFERENCE_FIT.tau_t_s
+
+
+def test_shipped_turn_polar_and_third_order_model_match_the_plant(result):
+    """The shipped turn polar (REFERENCE_FIT.kinematic.turn_polar) and third-order turn
+    model (REFERENCE_TURN_DYNAMICS) are the fresh fit's, within 1 % (they are rounded to
+    4 significant digits)."""
+    fresh = result.turn_polar
+    for shipped, new in zip(REFERENCE_FIT.kinematic.turn_polar, fresh, strict=True):
+        assert new == pytest.approx(shipped, rel=0.01)
+    d = result.turn_dynamics
+    for name in ("gain_rad_s", "b1_s", "b2_s2", "tau_s", "zeta", "omega_rad_s"):
+        assert getattr(d, name) == pytest.approx(getattr(REFERENCE_TURN_DYNAMICS, name),
+                                                 rel=0.01), name
+    assert d.rate_max_per_s == REFERENCE_TURN_DYNAMICS.rate_max_per_s == result.rate_max_per_s
+
+
+def test_turn_polar_fits_the_steady_turns(result):
+    """Quadratics through the straight glide: V_h within 2 cm/s, V_z within 5 cm/s of
+    every steady turn; airspeed falls and sink grows with |ψ̇| (one brake down)."""
+    k = result.kinematic
+    for t in result.turns:
+        assert k.turn_horizontal_speed(t.yaw_rate_rad_s) == pytest.approx(
+            t.horizontal_speed_mps, abs=0.02)
+        assert k.turn_sink_rate(t.yaw_rate_rad_s) == pytest.approx(t.sink_rate_mps, abs=0.05)
+    assert result.turn_polar_vh_rms_mps < 0.02 and result.turn_polar_vz_rms_mps < 0.05
+    assert k.turn_horizontal_speed(0.0) == k.v_ss_mps and k.turn_sink_rate(0.0) == k.v_z_mps
+    assert k.turn_horizontal_speed(0.7) < k.turn_horizontal_speed(0.3) < k.v_ss_mps
+    assert k.turn_sink_rate(0.7) > k.turn_sink_rate(0.3) > k.v_z_mps
+
+
+def test_turn_polar_predicts_a_turn_it_was_not_fitted_on():
+    """Independent check: a steady turn at |δ_a| = 0.5 (the fit uses 0.2, 0.4, …, 1.0),
+    flown on the 6DOF; the shipped polar at its measured ψ̇ gives V_h and V_z within 1 %."""
+    t = steady_turn(REFERENCE_VEHICLE, 0.5)
+    k = REFERENCE_FIT.kinematic
+    assert k.turn_horizontal_speed(t.yaw_rate_rad_s) == pytest.approx(t.horizontal_speed_mps,
+                                                                      rel=0.01)
+    assert k.turn_sink_rate(t.yaw_rate_rad_s) == pytest.approx(t.sink_rate_mps, rel=0.01)
+
+
+def test_third_order_model_beats_eq16_on_the_brake_steps(result):
+    """The third-order model halves (at least) Eq. 16's RMS error over the brake steps (and
+    is better at every level; least at |δ_a| = 0.25, where the nonlinear gain dominates),
+    keeps its steady gain within 10 % of the full-brake rate per unit δ_a, and has the
+    plant's lateral modes: a complex pair with ζ ≈ 0.5 and a slow real pole."""
+    assert result.turn_dynamics_rms_rad_s < 0.5 * result.step_rms_rad_s
+    d = result.turn_dynamics
+    assert d.gain_rad_s == pytest.approx(result.yaw_rate_max_rad_s, rel=0.10)
+    assert 0.3 < d.zeta < 0.7 and 2.0 < d.omega_rad_s < 8.0 and 0.2 < d.tau_s < 3.0
+    for s in result.steps:
+        model = third_order_response(s.delta_a_applied[1:], result.dt_s, d)
+        assert np.sqrt(np.mean((model - s.yaw_rate_rad_s) ** 2)) < s.rms_error_rad_s
+
+
+def test_third_order_response_steady_gain_and_validation():
+    """A held δ_a settles at B δ_a; bad parameters are refused by name."""
+    d = TurnDynamics(0.8, 0.3, 0.2, 0.5, 0.5, 4.0)
+    r = third_order_response(np.full(2000, 0.5), 0.01, d)
+    assert r[0] == 0.0 and r[-1] == pytest.approx(0.4, rel=1e-6)
+    with pytest.raises(ValueError, match="zeta"):
+        TurnDynamics(0.8, 0.3, 0.2, 0.5, -0.5, 4.0)
+    with pytest.raises(ValueError, match="turn_polar"):
+        KinematicParams(turn_polar=(0.0, -20.0, 0.0, 0.0))
+
+
+def test_identify_cli_prints_and_writes_the_new_models(tmp_path, capsys):
+    """``foilpath identify --out f.json``: the summary names the turn polar and the
+    third-order model with units; the JSON (atomic write) carries their values."""
+    out = tmp_path / "fit.json"
+    assert cli_main(["identify", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "turn polar:" in text and "3rd-order turn:" in text and "rad/s" in text
+    d = json.loads(out.read_text())
+    assert d["turn_polar"]["a1_m_per_rad"] == pytest.approx(REFERENCE_FIT.kinematic.turn_polar[0],
+                                                            rel=0.01)
+    assert d["turn_dynamics"]["omega_rad_s"] == pytest.approx(REFERENCE_TURN_DYNAMICS.omega_rad_s,
+                                                              rel=0.01)

@@ -214,3 +214,116 @@ def test_gain_helper_and_config_validation():
         MPCConfig(dt_s=0.6)  # Euler form of Eq. 16 unstable for dt >= 2 tau_T
     with pytest.raises(ValueError):
         MPCController().command(0.0, 0.0, 0.0, np.zeros(3))
+
+
+# --- ZOH and third-order turn models (identified from the 6DOF, docs/vehicle.md §4) ----
+from scipy.linalg import expm  # noqa: E402
+
+from foilpath.vehicle.identify import third_order_response  # noqa: E402
+from foilpath.vehicle.parameters import TurnDynamics  # noqa: E402
+from foilpath.vehicle.reference import (  # noqa: E402
+    REFERENCE_FIT,
+    REFERENCE_FIT_THIRD_ORDER,
+    REFERENCE_FIT_ZOH,
+    REFERENCE_TURN_DYNAMICS,
+)
+
+
+def test_zoh_matrices_are_the_exact_sampling_of_eq16():
+    """ZOH: A, Bd equal expm of the continuous [ψ, r] system with the input held."""
+    tm = TurnModel(0.07066, 0.7487, discretisation="zoh")
+    dt = 0.05
+    A, Bd, C = tm.discrete(dt)
+    M = np.zeros((3, 3))
+    M[0, 1] = 1.0
+    M[1, 1] = -1.0 / tm.tau_t_s
+    M[1, 2] = tm.turn_gain_rad_s / tm.tau_t_s
+    E = expm(M * dt)
+    np.testing.assert_allclose(A, E[:2, :2], atol=1e-14)
+    np.testing.assert_allclose(Bd.ravel(), E[:2, 2], atol=1e-14)
+    # the Euler step bound does not apply to the exact sampling: Δ = 0.2 s > 2 τ_T is fine
+    MPCConfig(turn_model=tm, dt_s=0.2)
+    with pytest.raises(ValueError, match="tau_T"):
+        MPCConfig(turn_model=TurnModel(0.07066, 0.7487), dt_s=0.2)
+    with pytest.raises(ValueError, match="discretisation"):
+        TurnModel(discretisation="tustin")
+
+
+def test_from_fit_selects_the_model_and_defaults_to_eq16_euler():
+    assert TurnModel.from_fit(REFERENCE_FIT) == TurnModel(0.07066, 0.7487)
+    assert TurnModel.from_fit(REFERENCE_FIT_ZOH).discretisation == "zoh"
+    tm = TurnModel.from_fit(REFERENCE_FIT_THIRD_ORDER)
+    assert tm.dynamics == REFERENCE_TURN_DYNAMICS and tm.n_states == 6
+    assert "dynamics" in tm.to_json() and "dynamics" not in TurnModel().to_json()
+
+
+def test_third_order_state_space_reproduces_the_transfer_function():
+    """The MPC's 6-state (ARX) form driven by a brake history gives the same yaw rate as
+    the ZOH-sampled transfer function (identify.third_order_response), and its heading is
+    the trapezoidal integral of that rate."""
+    tm = TurnModel(dynamics=REFERENCE_TURN_DYNAMICS)
+    dt = 0.02
+    A, Bd, C = tm.discrete(dt)
+    u = np.concatenate([np.linspace(0.0, 1.0, 34), np.ones(200), -0.5 * np.ones(150)])
+    r_ref = third_order_response(u, dt, REFERENCE_TURN_DYNAMICS)
+    x = np.zeros(6)
+    rs, psis = [0.0], [0.0]
+    for uk in u:
+        x = A @ x + Bd[:, 0] * uk
+        rs.append(x[1])
+        psis.append(x[0])
+    np.testing.assert_allclose(rs, r_ref, atol=1e-10)
+    trap = np.concatenate([[0.0], np.cumsum(0.5 * dt * (r_ref[1:] + r_ref[:-1]))])
+    np.testing.assert_allclose(psis, trap, atol=1e-10)
+
+
+def _fly_arx_plant(ctrl, dyn, psi_des, n, dt, reset_every=None):
+    """Closed loop on the third-order model as the plant (its own brake slew limit)."""
+    tm = TurnModel(dynamics=dyn)
+    A, Bd, _ = tm.discrete(dt)
+    x = np.zeros(6)
+    brakes = np.zeros(2)
+    s = dyn.rate_max_per_s * dt
+    psi_log, u_log = [], []
+    for k in range(n):
+        t = k * dt
+        if reset_every and k % reset_every == 0:
+            ctrl.reset()
+        u = ctrl.command(t, x[0], x[1], np.full(ctrl.config.n_horizon, psi_des))
+        cmd = np.array([max(-u, 0.0), max(u, 0.0)])
+        brakes = brakes + np.clip(cmd - brakes, -s, s)
+        x = A @ x + Bd[:, 0] * (brakes[1] - brakes[0])
+        psi_log.append(x[0])
+        u_log.append(u)
+    return np.array(psi_log), np.array(u_log)
+
+
+def test_third_order_mpc_settles_a_heading_step_on_its_own_model():
+    """On the third-order model (with the brake slew limit) as the plant, a 0.5 rad step
+    settles within 2 % by 8 s, overshoot below 10 %, command within ±1; the history kept
+    across reset() (a plan switch every 1 s) gives the same flight as without resets."""
+    dt = 0.02
+    ctrl = MPCController(MPCConfig(turn_model=TurnModel(dynamics=REFERENCE_TURN_DYNAMICS),
+                                   dt_s=dt, preturn_s=0.0))
+    psi, u = _fly_arx_plant(ctrl, REFERENCE_TURN_DYNAMICS, 0.5, 500, dt)
+    assert np.max(np.abs(u)) <= 1.0
+    assert np.max(psi) < 0.55
+    assert np.all(np.abs(psi[400:] - 0.5) < 0.01)
+    ctrl2 = MPCController(ctrl.config)
+    psi2, _ = _fly_arx_plant(ctrl2, REFERENCE_TURN_DYNAMICS, 0.5, 500, dt, reset_every=50)
+    np.testing.assert_array_equal(psi, psi2)
+
+
+def test_third_order_history_restarts_when_time_goes_back():
+    """A new run on the same controller (time back to 0 after reset) starts from a fresh
+    history: the same commands as a new controller."""
+    cfg = MPCConfig(turn_model=TurnModel(dynamics=REFERENCE_TURN_DYNAMICS), dt_s=0.02,
+                    preturn_s=0.0)
+    a = MPCController(cfg)
+    _fly_arx_plant(a, REFERENCE_TURN_DYNAMICS, 0.3, 100, 0.02)
+    a.reset()
+    psi_a, u_a = _fly_arx_plant(a, REFERENCE_TURN_DYNAMICS, -0.4, 100, 0.02)
+    psi_b, u_b = _fly_arx_plant(MPCController(cfg), REFERENCE_TURN_DYNAMICS, -0.4, 100, 0.02)
+    np.testing.assert_array_equal(u_a, u_b)
+    with pytest.raises(ValueError, match="omega_rad_s"):
+        TurnDynamics(0.8, 0.3, 0.2, 0.5, 0.5, 0.0)

@@ -45,11 +45,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
+from scipy import optimize, signal
 
 from foilpath.vehicle import sixdof as sd
-from scipy import signal
-
 from foilpath.vehicle.parameters import KinematicParams, TurnDynamics
 from foilpath.vehicle.reference import (
     REFERENCE_FIT,
