@@ -13,6 +13,10 @@ planner on V_ss and k_yr):
 the yaw the MPC tracked, ``desired_yaw_rad``) RMS and max, the Eq. 13 tracking error d_err
 (distance from the plan's position at the same time) RMS and max, and the miss.
 
+``--tracking-runs N``: the first N runs of paper-flat (seed 2014: gusts, estimator
+noise) flown per option; the mean over the runs of each flight's RMS yaw error and RMS
+and max d_err, and the mean miss.
+
 ``--kernel``: the planner's cost per evaluation with and without the polar: the 300
 paper-like states of ``make bench-plan`` planned by each (solve time / evaluations, per
 state, median), and the compiled kernel alone (``evaluate_packed`` on each state's
@@ -42,6 +46,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from corpus import paper_like  # noqa: E402
+from foilpath.campaign.dispersions import make_run_scenario
 from foilpath.campaign.executors import LocalExecutor
 from foilpath.campaign.montecarlo import run_campaign
 from foilpath.campaign.spec import load_campaign
@@ -92,15 +97,9 @@ def tracking(options) -> None:
     for name in SCENARIOS:
         setup = build(load_scenario(name))
         for opt in options:
-            res = OptionSimulate(opt)(setup)
-            h = res.histories
-            err = np.angle(np.exp(1j * (np.asarray(h["yaw_rad"])
-                                        - np.asarray(h["desired_yaw_rad"]))))
-            d = np.asarray(h["d_err_m"], dtype=float)
-            d = d[np.isfinite(d)]
-            print(f"{name:30s} {opt:12s} {math.degrees(np.sqrt(np.mean(err ** 2))):8.2f} "
-                  f"{math.degrees(np.max(np.abs(err))):8.2f} {np.sqrt(np.mean(d ** 2)):9.2f} "
-                  f"{np.max(d):9.2f} {res.miss_distance_m:7.2f}")
+            f = _tracking_figures(OptionSimulate(opt)(setup))
+            print(f"{name:30s} {opt:12s} {f[0]:8.2f} {f[1]:8.2f} {f[2]:9.2f} {f[3]:9.2f} "
+                  f"{f[4]:7.2f}")
 
 
 def _decision_vector(cps: np.ndarray) -> np.ndarray:
@@ -116,6 +115,28 @@ def _decision_vector(cps: np.ndarray) -> np.ndarray:
             t = cps[i, 3] - cps[i, 2]
             x[2 * nc + 3 * i:2 * nc + 3 * i + 3] = (*cps[i, 3], math.atan2(t[1], t[0]))
     return x
+
+
+def _tracking_figures(res):
+    h = res.histories
+    err = np.angle(np.exp(1j * (np.asarray(h["yaw_rad"]) - np.asarray(h["desired_yaw_rad"]))))
+    d = np.asarray(h["d_err_m"], dtype=float)
+    d = d[np.isfinite(d)]
+    return (math.degrees(np.sqrt(np.mean(err ** 2))), math.degrees(np.max(np.abs(err))),
+            float(np.sqrt(np.mean(d ** 2))), float(np.max(d)), float(res.miss_distance_m))
+
+
+def tracking_runs(options, n: int) -> None:
+    c = load_campaign("paper-flat")
+    setups = [build(make_run_scenario(c, k, c.method)) for k in range(n)]
+    print(f"paper-flat runs 0-{n - 1} (seed {c.seed}), mean over runs of the per-flight "
+          "figures")
+    print(f"{'option':12s} {'yaw rms':>8s} {'yaw max':>8s} {'d_err rms':>9s} {'d_err max':>9s} "
+          f"{'miss':>7s}  (deg, deg, m, m, m)")
+    for opt in options:
+        f = np.array([_tracking_figures(OptionSimulate(opt)(s)) for s in setups])
+        m = f.mean(axis=0)
+        print(f"{opt:12s} {m[0]:8.2f} {m[1]:8.2f} {m[2]:9.2f} {m[3]:9.2f} {m[4]:7.2f}")
 
 
 def kernel() -> None:
@@ -188,6 +209,7 @@ def main() -> None:
     ap.add_argument("--tracking", action="store_true")
     ap.add_argument("--campaign", action="store_true")
     ap.add_argument("--kernel", action="store_true")
+    ap.add_argument("--tracking-runs", type=int, default=0)
     ap.add_argument("--options", nargs="+", default=list(OPTIONS), choices=list(OPTIONS))
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
@@ -195,7 +217,9 @@ def main() -> None:
     a = ap.parse_args()
     if a.kernel:
         kernel()
-    if a.tracking or not (a.campaign or a.kernel):
+    if a.tracking_runs:
+        tracking_runs(a.options, a.tracking_runs)
+    if a.tracking or not (a.campaign or a.kernel or a.tracking_runs):
         tracking(a.options)
     if a.campaign:
         campaigns(a.options, a.runs, a.workers, a.seeds)

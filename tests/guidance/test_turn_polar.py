@@ -128,3 +128,23 @@ def test_plan_timeline_is_longer_in_turns_and_the_option_reaches_the_scenario():
     assert build(parse_scenario(doc)).planner.turn_dependent_speed is False
     doc["planner"] = {"turn_dependent_speed": True}
     assert build(parse_scenario(doc)).planner.turn_dependent_speed is True
+
+
+def test_python_kinematic_model_with_the_polar():
+    """``kinematics.step_exact`` / ``rhs`` with ``turn_dependent``: a steady circle at the
+    polar's V_h, V_z (radius V_h/ψ̇ closes after 2π/ψ̇); off, Eq. 6-7 as before."""
+    from foilpath.guidance import kinematics
+
+    r = 0.5
+    period = 2.0 * math.pi / r
+    x = kinematics.step_exact(np.array([0.0, 0.0, 300.0, 0.0]), (r, 0.0, 0.0, 0.0), period,
+                              KIN, turn_dependent=True)
+    assert np.allclose(x[:2], 0.0, atol=1e-9)
+    assert 300.0 - x[2] == pytest.approx(KIN.turn_sink_rate(r) * period, rel=1e-12)
+    half = kinematics.step_exact(np.array([0.0, 0.0, 300.0, 0.0]), (r, 0.0, 0.0, 0.0),
+                                 0.5 * period, KIN, turn_dependent=True)
+    assert half[1] == pytest.approx(2.0 * KIN.turn_horizontal_speed(r) / r, rel=1e-12)
+    d = kinematics.rhs(0.0, x, (r, 0.0, 0.0, 0.0), KIN)
+    assert d[2] == -(KIN.v_z_mps + KIN.k_yr_m_per_rad * r)
+    d_on = kinematics.rhs(0.0, x, (r, 0.0, 0.0, 0.0), KIN, turn_dependent=True)
+    assert math.hypot(d_on[0], d_on[1]) == pytest.approx(KIN.turn_horizontal_speed(r))
