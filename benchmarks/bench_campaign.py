@@ -1,14 +1,19 @@
-"""`make bench-campaign`: the paper's flat Monte Carlo, Bézier vs baseline, and executor scaling.
+"""`make bench-campaign`: the paper's flat Monte Carlo for both guidance profiles and the
+baseline, over several master seeds, and executor scaling.
 
-1. ``paper-flat`` (Fowler & Rogers 2014 Sec. IV.B, 200 runs) flown with the Bézier guidance
-   and with the baseline on the same draws, on a 2-worker local process pool: CEP50 / CEP90
-   (m and ft; paper: 31 ft / 117 ft), planner time per call (mean, median, p95), fallbacks,
-   wall time per 200 runs (target ≤ 60 s on 2 workers).
-2. Scaling on the first ``--scaling-runs`` runs (Bézier): runs/s on 1 and 2 local workers
-   and on a 2-worker Dask LocalCluster, with a check that all three give identical records.
+1. ``paper-flat`` (Fowler & Rogers 2014 Sec. IV.B, 200 runs) flown, on the same draws, by
+   three arms: the ``foilpath`` profile, the ``paper`` profile (docs/guidance-profiles.md)
+   and the baseline spiral, for each master seed of ``--seeds`` (default 2014, 77, 78,
+   79), on a 2-worker local process pool.  Per seed and arm: CEP50 / CEP90 with their 95 %
+   bootstrap intervals (m; paper: 31 ft = 9.4 m / 117 ft = 35.7 m), landings into the
+   wind, runs that flew a fallback, planner time; then the mean over the seeds against the
+   targets of issue 11.  The full summary table of the first seed is printed too.
+2. Scaling on the first ``--scaling-runs`` runs (foilpath profile): runs/s on 1 and 2 local
+   workers and on a 2-worker Dask LocalCluster, with a check that all three give identical
+   records.
 
-Writes the report (summary.json, runs.csv, runs.json, impacts.png, solve_times.png) to
-``out/bench-campaign/``.
+Writes the report of the first seed (summary.json, runs.csv, runs.json, impacts.png, ...)
+to ``out/bench-campaign/``.
 
 BLAS runs single-threaded (``OMP/MKL/OPENBLAS_NUM_THREADS=1`` unless already set, before
 numpy loads; the workers inherit it): one run per core, and BLAS threads on top of that
@@ -25,15 +30,17 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import hashlib  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import foilpath  # noqa: E402
 from foilpath.campaign.executors import DaskExecutor, LocalExecutor  # noqa: E402
-from foilpath.campaign.montecarlo import METHODS, run_campaign  # noqa: E402
+from foilpath.campaign.montecarlo import run_campaign  # noqa: E402
+from foilpath.campaign.report import write_report  # noqa: E402
 from foilpath.campaign.spec import load_campaign  # noqa: E402
-from foilpath.campaign.summary import format_table, summarize, write_report  # noqa: E402
+from foilpath.campaign.summary import format_table, summarize  # noqa: E402
 from foilpath.units import FT  # noqa: E402
 
 WALL_TARGET_S = 60.0
@@ -56,44 +63,101 @@ def _bar(desc: str, total: int):
     return bar, (lambda done, _total: bar.update(done - bar.n))
 
 
+ARMS = (("foilpath", "bezier", "foilpath"), ("paper", "bezier", "paper"),
+        ("baseline", "baseline", "foilpath"))
+"""(label, guidance method, guidance profile) of every arm."""
+
+TARGETS = {"paper": (PAPER_CEP50_FT * FT, PAPER_CEP90_FT * FT), "foilpath": (7.5, 25.0)}
+"""Issue 11's targets on the mean over the seeds: (CEP50, CEP90), m."""
+
+INTO_WIND_TARGET = 0.90
+
+
+def _ci(s, name: str) -> str:
+    ci = getattr(s, f"{name}_ci95_m", None)
+    if ci is None or not all(map(math.isfinite, ci)):
+        return ""
+    return f" [{ci[0]:.1f}, {ci[1]:.1f}]"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=200, help="runs of paper-flat (default 200)")
-    ap.add_argument("--scaling-runs", type=int, default=40, help="runs per scaling line")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[2014, 77, 78, 79],
+                    help="master seeds (default 2014 77 78 79)")
+    ap.add_argument("--arms", nargs="+", default=[a[0] for a in ARMS],
+                    choices=[a[0] for a in ARMS])
+    ap.add_argument("--scaling-runs", type=int, default=40,
+                    help="runs per scaling line (0: no scaling part)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
-    campaign = load_campaign("paper-flat").with_overrides(runs=args.runs)
+    base = load_campaign("paper-flat").with_overrides(runs=args.runs)
+    arms = [a for a in ARMS if a[0] in args.arms]
 
-    print(f"paper-flat: {args.runs} runs, master seed {campaign.seed}, Bézier and baseline on "
-          f"the same draws, local pool of {args.workers} workers; {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f} before start, OPENBLAS_NUM_THREADS="
-          f"{os.environ['OPENBLAS_NUM_THREADS']}")
-    results = []
+    print(f"paper-flat: {args.runs} runs x master seeds {args.seeds}; arms "
+          f"{[a[0] for a in arms]} on the same draws; local pool of {args.workers} workers; "
+          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} before start, "
+          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
+    by_arm = {a[0]: [] for a in arms}
+    first_results = []
+    t_all = time.perf_counter()
     with LocalExecutor(args.workers) as ex:
-        for m in METHODS:
-            bar, prog = _bar(m, campaign.runs)
-            results.append(run_campaign(campaign, ex, guidance=m, progress=prog))
-            bar.close()
-    sums = [summarize(r) for r in results]
-    write_report(results, args.out)
-    print(format_table(sums))
-    print()
-    print(f"{'method':9s} {'CEP50':>16s} {'CEP90':>17s} {'planner mean':>13s} "
-          f"{'median':>9s} {'p95':>9s} {'fallback runs':>13s} {'wall 200 runs':>14s}")
-    for s in sums:
-        pt = s.planner_time
-        wall = s.wall_time_s * 200.0 / max(s.runs, 1)
-        print(f"{s.guidance:9s} {s.cep50_m:6.1f} m {s.cep50_m / FT:4.0f} ft "
-              f"{s.cep90_m:6.1f} m {s.cep90_m / FT:5.0f} ft {1e3 * pt.mean_s:10.1f} ms "
-              f"{1e3 * pt.median_s:6.1f} ms {1e3 * pt.p95_s:6.1f} ms {s.runs_with_fallback:13d} "
-              f"{wall:11.1f} s")
-    print(f"paper (C++ planner, 3.2 GHz Xeon): CEP50 {PAPER_CEP50_FT:.0f} ft, CEP90 "
-          f"{PAPER_CEP90_FT:.0f} ft, planner mean 1.32 s, median 1.05 s")
-    bz = sums[0]
-    verdict = "met" if bz.wall_time_s * 200.0 / max(bz.runs, 1) <= WALL_TARGET_S else "NOT met"
-    print(f"wall-time target (Bézier, 200 runs, {args.workers} workers, ≤ {WALL_TARGET_S:.0f} s):"
-          f" {verdict}")
+        for seed in args.seeds:
+            for label, method, profile in arms:
+                camp = base.with_overrides(seed=seed, guidance=method, profile=profile)
+                bar, prog = _bar(f"{label} seed {seed}", camp.runs)
+                res = run_campaign(camp, ex, progress=prog)
+                bar.close()
+                s = summarize(res)
+                by_arm[label].append(s)
+                if seed == args.seeds[0]:
+                    first_results.append(res)
+                pt = s.planner_time
+                print(f"seed {seed:5d} {label:9s} CEP50 {s.cep50_m:5.1f} m{_ci(s, 'cep50'):14s}"
+                      f" CEP90 {s.cep90_m:5.1f} m{_ci(s, 'cep90'):14s} into wind "
+                      f"{100 * s.landed_into_wind_fraction:3.0f} %  fallback runs "
+                      f"{s.runs_with_fallback:3d}  mean miss {s.miss_mean_m:5.1f} m  planner "
+                      f"median/p95 {1e3 * pt.median_s:4.1f}/{1e3 * pt.p95_s:5.1f} ms  wall "
+                      f"{s.wall_time_s:5.1f} s", flush=True)
+    print(f"(all arms and seeds: {time.perf_counter() - t_all:.0f} s)")
+    write_report(first_results, args.out)
+    print(f"\nfull table, seed {args.seeds[0]}:")
+    print(format_table([summarize(r) for r in first_results]))
+
+    print(f"\nmean over {len(args.seeds)} seeds (each seed {args.runs} runs); paper (C++ "
+          f"planner): CEP50 {PAPER_CEP50_FT:.0f} ft = {PAPER_CEP50_FT * FT:.1f} m, CEP90 "
+          f"{PAPER_CEP90_FT:.0f} ft = {PAPER_CEP90_FT * FT:.1f} m")
+    print(f"{'arm':9s} {'CEP50 per seed':>28s} {'mean':>6s}  {'CEP90 per seed':>28s} "
+          f"{'mean':>6s}  {'into wind':>9s}  target")
+    for label, sums in by_arm.items():
+        c50 = [s.cep50_m for s in sums]
+        c90 = [s.cep90_m for s in sums]
+        iw = sum(s.landed_into_wind_fraction for s in sums) / len(sums)
+        m50, m90 = sum(c50) / len(c50), sum(c90) / len(c90)
+        tgt = TARGETS.get(label)
+        if tgt is None:
+            verdict = "—"
+        else:
+            ok = m50 <= tgt[0] and m90 <= tgt[1]
+            ok_w = label != "foilpath" or iw >= INTO_WIND_TARGET
+            verdict = (f"CEP50 ≤ {tgt[0]:.1f}, CEP90 ≤ {tgt[1]:.1f}"
+                       + (f", into wind ≥ {100 * INTO_WIND_TARGET:.0f} %"
+                          if label == "foilpath" else "")
+                       + (": met" if ok and ok_w else ": NOT met"))
+        print(f"{label:9s} {' / '.join(f'{v:.1f}' for v in c50):>28s} {m50:6.1f}  "
+              f"{' / '.join(f'{v:.1f}' for v in c90):>28s} {m90:6.1f}  {100 * iw:8.0f} %  "
+              f"{verdict}")
+    fp_sums = by_arm.get("foilpath") or next(iter(by_arm.values()))
+    walls = [s.wall_time_s * 200.0 / max(s.runs, 1) for s in fp_sums]
+    med = sorted(walls)[len(walls) // 2]
+    verdict = "met" if med <= WALL_TARGET_S else "NOT met"
+    print(f"wall time per 200 runs ({fp_sums[0].guidance}, {args.workers} workers), median over "
+          f"seeds {med:.1f} s; target ≤ {WALL_TARGET_S:.0f} s: {verdict}")
+    if args.scaling_runs <= 0:
+        print(f"\nreport and plots: {args.out}/")
+        return 0
+    campaign = base
 
     sub = campaign.with_overrides(runs=args.scaling_runs)
     print(f"\nscaling: first {sub.runs} runs of paper-flat (Bézier); pools started and "

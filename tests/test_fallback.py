@@ -16,7 +16,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from foilpath.environment.terrain import Heightfield
-from foilpath.geometry.dubins import wrap_angle
+from foilpath.geometry.angles import wrap_angle
 from foilpath.guidance.fallback import (
     DUBINS_RADIUS_FACTOR,
     altitude_margin,

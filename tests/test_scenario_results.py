@@ -79,7 +79,7 @@ def test_viewer_fields(nominal):
     assert len(h["desired_yaw_rad"]) == len(h["t_s"])
     yaw, des = np.asarray(h["yaw_rad"]), np.asarray(h["desired_yaw_rad"])
     assert np.median(np.abs((des - yaw + np.pi) % (2 * np.pi) - np.pi)) < math.radians(5.0)
-    lead = setup.flight.guidance.replan_lead_s
+    lead = setup.flight.guidance.replanning.replan_lead_s
     plans = doc["plans"]
     assert plans[0]["active_from_s"] == 0.0
     for p in plans[1:]:

@@ -126,7 +126,7 @@ def test_no_aerodynamics_falls_ballistically():
     x0[sd.X_U], x0[sd.X_V], x0[sd.X_W] = 5.0, -1.0, 0.5
     v0 = sd.ned_velocity(x0)
     n = 250
-    xs = sd.simulate(x0, np.zeros((n, sd.N_INPUTS)), DT, pv)
+    xs = sd.integrate(x0, np.zeros((n, sd.N_INPUTS)), DT, pv)
     t = np.arange(n + 1) * DT
     g = P.gravity_mps2
     expect = np.stack([v0[0] * t, v0[1] * t, -300.0 + v0[2] * t + 0.5 * g * t**2], axis=1)
@@ -142,7 +142,7 @@ def test_torque_free_tumbling_conserves_momentum_and_stays_ballistic():
     x0[sd.X_U] = 3.0
     x0[sd.X_P], x0[sd.X_Q], x0[sd.X_R] = 0.4, -0.3, 0.5
     n = 250
-    xs = sd.simulate(x0, np.zeros((n, sd.N_INPUTS)), 0.005, pv)
+    xs = sd.integrate(x0, np.zeros((n, sd.N_INPUTS)), 0.005, pv)
     t = n * 0.005
     assert xs[-1, sd.X_N] == pytest.approx(3.0 * t, rel=1e-7)
     assert xs[-1, sd.X_D] == pytest.approx(0.5 * P.gravity_mps2 * t**2, rel=1e-7)
@@ -265,7 +265,7 @@ def test_rk4_converges_at_fourth_order():
     u[sd.U_DS], u[sd.U_DA] = 0.3, 0.6
 
     def final(dt):
-        return sd.simulate(x0, np.tile(u, (int(round(2.0 / dt)), 1)), dt, PA)[-1]
+        return sd.integrate(x0, np.tile(u, (int(round(2.0 / dt)), 1)), dt, PA)[-1]
 
     ref = final(0.00125)
     e1 = np.linalg.norm(final(0.04) - ref)
@@ -283,7 +283,7 @@ def test_positive_asymmetric_brake_yaws_right_at_once():
 
 
 def test_rhs_and_step_are_compiled_with_cache():
-    for f in (sd.rhs, sd.step, sd.simulate, sd.simulate_brakes, sd.actuator_step):
+    for f in (sd.rhs, sd.step, sd.integrate, sd.simulate_brakes, sd.actuator_step):
         assert type(f._cache).__name__ == "FunctionCache"   # njit(cache=True), not NullCache
     x1 = sd.step(TRIM.state, np.zeros(sd.N_INPUTS), DT, PA)
     assert x1[sd.X_N] == pytest.approx(TRIM.horizontal_speed_mps * DT, rel=1e-9)

@@ -35,7 +35,8 @@ from .environment.sensors import SensorConfig
 from .environment.terrain import Heightfield
 from .environment.wind import LayeredProfile, PowerLawProfile, SteadyWind, gust_config_from_spec
 from .guidance.plan import GuidanceState, PlannerConfig
-from .sim.closed_loop import FlightSetup, GuidanceSettings
+from .sim.closed_loop import FlightSetup
+from .sim.settings import PROFILES, GuidanceSettings, profile_defaults
 from .vehicle.parameters import KinematicParams
 from .vehicle.reference import REFERENCE_FIT
 
@@ -306,6 +307,10 @@ class GuidanceSpec(_Model):
     explicit defaults (the campaign code and the service read them from the spec); a
     test asserts they equal the dataclass's."""
 
+    profile: Literal[PROFILES] = Field("foilpath", description=(
+        "named defaults of these settings and of the planner's: 'foilpath' (the default "
+        "loop) or 'paper' (only what Fowler & Rogers Sec. II-III describe); explicit "
+        "fields override them (docs/guidance-profiles.md)"))
     d_tol_m: float | None = Field(None, ge=0.0, le=10_000.0)
     d_0_m: float | None = Field(None, ge=0.0, le=10_000.0)
     replan_lead_s: float | None = Field(None, ge=0.0, le=30.0)
@@ -321,7 +326,10 @@ class GuidanceSpec(_Model):
     cross_track_filter_s: float | None = Field(None, ge=0.0, le=60.0)
     cross_track_max_rad: float | None = Field(None, ge=0.0, le=1.5)
     replan_period_s: float | None = Field(None, ge=0.0, le=600.0)
+    periodic_stop_before_fap_s: float | None = Field(None, ge=0.0, le=600.0)
     crab_compensation: bool | None = None
+    crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
+    crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)
     keep_bezier: bool | None = None
     dubins_refresh: bool | None = None
     flare_height_m: float | None = Field(None, ge=0.0, le=100.0, description=(
@@ -678,9 +686,20 @@ def kinematics_of(sc: Scenario) -> KinematicParams:
 
 
 def planner_config_of(sc: Scenario) -> PlannerConfig:
+    """The planner's settings: the guidance profile's defaults with the scenario's
+    ``planner`` overrides (``sim.settings.profile_defaults``)."""
+    _, prof = profile_defaults(sc.guidance.profile)
     over = {k: v for k, v in sc.planner.model_dump().items()
             if v is not None and k != "kinematics"}
-    return PlannerConfig(**over)
+    return PlannerConfig(**{**prof, **over})
+
+
+def guidance_settings_of(sc: Scenario) -> GuidanceSettings:
+    """The closed-loop settings: the guidance profile's defaults with the scenario's
+    ``guidance`` overrides."""
+    prof, _ = profile_defaults(sc.guidance.profile)
+    over = {k: v for k, v in sc.guidance.model_dump().items() if v is not None}
+    return GuidanceSettings.from_flat(**{**prof, **over})
 
 
 def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None = None
@@ -730,11 +749,10 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
         gusts = gust_config_from_spec(sc.wind.gusts.model_dump())
     except (TypeError, ValueError) as exc:
         raise ScenarioError([("wind.gusts", str(exc))], src) from None
-    gd = {k: v for k, v in sc.guidance.model_dump().items() if v is not None}
     flight = FlightSetup(
         name=sc.name, seed=sc.simulation.seed, terrain=rel, target_ne=(tn, te), state=state,
         mean_wind=mean, gusts=gusts, estimator=sc.estimator.core_spec(), kinematics=kin,
-        planner=cfg, guidance=GuidanceSettings(**gd), dt_s=sc.simulation.dt_s,
+        planner=cfg, guidance=guidance_settings_of(sc), dt_s=sc.simulation.dt_s,
         max_time_s=sc.simulation.max_time_s, target_ground_elevation_m=g_t,
         height_datum=terrain.datum, sensors=SensorConfig.from_spec(sc.sensors.model_dump()))
     return ScenarioSetup(sc, rel, g_t, (tn, te), state, mean.at(sc.handoff.altitude_m), kin,

@@ -26,7 +26,7 @@ def test_tracking_error_replans_fire_at_eq_14_threshold():
     recorded d_err stayed at or below that d_max: the trigger is the shrinking threshold,
     not d_0 and not d_tol + d_0."""
     # the paper's trigger only, with thresholds small enough to fire early
-    g = GuidanceSettings(d_tol_m=20.0, d_0_m=3.0)
+    g = GuidanceSettings.from_flat(d_tol_m=20.0, d_0_m=3.0).replanning
 
     def d_max(zz, z0):
         return (zz / z0) * g.d_tol_m + g.d_0_m
@@ -61,7 +61,7 @@ def test_replans_start_from_the_state_one_second_ahead():
     sample vs the 6DOF position then; without the lead the gap would be ~V_g · 1 s)."""
     r = _flight(gusts=False)
     h = r.histories
-    lead = GuidanceSettings().replan_lead_s
+    lead = GuidanceSettings().replanning.replan_lead_s
     gaps, unled = [], []
     for rec in r.plans[1:]:
         t1 = rec.t_s + lead
@@ -75,5 +75,8 @@ def test_replans_start_from_the_state_one_second_ahead():
         gaps.append(math.hypot(n1 - p.north_m[0], e1 - p.east_m[0]))
         unled.append(math.hypot(n0 - p.north_m[0], e0 - p.east_m[0]))
     assert len(gaps) >= 10
-    assert np.median(gaps) < 0.5 and np.max(gaps) < 2.5
+    # the prediction holds the yaw rate of the planning instant over the lead (an exact arc,
+    # sim.reference.predict_state); in the roll-in of the first turn (replans at 1-2 s)
+    # the rate still changes within that second, which costs up to ~3 m there
+    assert np.median(gaps) < 0.5 and np.max(gaps) < 3.0
     assert np.min(unled) > 4.0  # the plan does not start at the position at planning time

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
+
 from foilpath.guidance.plan import PlannerConfig
 from foilpath.scenario import GuidanceSpec, PlannerSpec, build, parse_scenario
 from foilpath.sim.closed_loop import GuidanceSettings
@@ -18,24 +20,38 @@ def _names(dc) -> set:
 
 
 def test_guidance_spec_has_exactly_the_settings_fields():
-    assert set(GuidanceSpec.model_fields) == _names(GuidanceSettings)
+    """The scenario's flat block names every setting of every group exactly once."""
+    names = GuidanceSettings.flat_names()
+    assert len(names) == len(set(names))
+    assert set(GuidanceSpec.model_fields) == set(names)
+    assert set(GuidanceSettings().flat()) == set(names)
+
+
+def test_flat_round_trip_and_unknown_names():
+    g = GuidanceSettings.from_flat(d_tol_m=20.0, mpc_preturn_s=1.1, flare_height_m=3.0,
+                                   crab_filter_s=2.0)
+    assert (g.replanning.d_tol_m, g.mpc.preturn_s, g.flare.height_m,
+            g.tracking.crab_filter_s) == (20.0, 1.1, 3.0, 2.0)
+    assert GuidanceSettings.from_flat(**g.flat()) == g
+    with pytest.raises(TypeError, match="mpc_horizon"):
+        GuidanceSettings.from_flat(mpc_horizon=2.0)
 
 
 def test_guidance_spec_defaults_are_not_given_or_equal():
     """Every spec default is None (the dataclass's default applies) or, for the two the
     spec keeps, equal to the dataclass's; mpc_preturn_s was 1.0 in the spec vs 1.4."""
-    base = GuidanceSettings()
+    base = GuidanceSettings().flat()
     for name, f in GuidanceSpec.model_fields.items():
-        assert f.default is None or f.default == getattr(base, name), name
-    assert build(parse_scenario(DOC)).flight.guidance == base
-    assert base.mpc_preturn_s == 1.4
+        assert f.default is None or f.default == base[name], name
+    assert build(parse_scenario(DOC)).flight.guidance == GuidanceSettings()
+    assert base["mpc_preturn_s"] == 1.4
 
 
 def test_guidance_spec_overrides_reach_the_flight():
     doc = {**DOC, "guidance": {"mpc_preturn_s": 1.0, "keep_bezier": True,
                                "baseline_period_s": 3.0}}
     g = build(parse_scenario(doc)).flight.guidance
-    assert (g.mpc_preturn_s, g.keep_bezier, g.baseline_period_s) == (1.0, True, 3.0)
+    assert (g.mpc.preturn_s, g.replanning.keep_bezier, g.baseline_period_s) == (1.0, True, 3.0)
 
 
 def test_planner_spec_has_every_planner_config_field():
@@ -46,3 +62,24 @@ def test_planner_spec_has_every_planner_config_field():
     cfg = build(parse_scenario(doc)).planner
     assert (cfg.reach_rule, cfg.best_effort, cfg.high_wind_mode, cfg.yaw_rate_margin) == (
         "eq12", "into_wind", "paper", 1.1)
+
+
+def test_paper_profile_sets_only_what_the_paper_describes_and_yields_to_overrides():
+    """``guidance.profile: "paper"``: Eq. 14 replanning only, pure yaw tracking, the
+    paper's tiers and Eq. 12 (sim.settings.profile_defaults); an explicit field wins."""
+    doc = {**DOC, "guidance": {"profile": "paper"}}
+    fs = build(parse_scenario(doc)).flight
+    g, cfg = fs.guidance, fs.planner
+    assert g.profile == "paper"
+    assert g.replanning.replan_period_s == 0.0 and not g.replanning.dubins_refresh
+    assert not g.tracking.crab_compensation and g.tracking.cross_track_lookahead_m == 0.0
+    assert (cfg.reach_rule, cfg.drop_zone_guesses, cfg.high_wind_mode) == (
+        "eq12", False, "paper")
+    # the numerics and Table 1 stay those of the default
+    assert g.mpc == GuidanceSettings().mpc
+    assert g.replanning.d_tol_m == GuidanceSettings().replanning.d_tol_m
+    doc = {**DOC, "guidance": {"profile": "paper", "crab_compensation": True},
+           "planner": {"reach_rule": "fap"}}
+    fs = build(parse_scenario(doc)).flight
+    assert fs.guidance.tracking.crab_compensation and fs.planner.reach_rule == "fap"
+    assert not fs.guidance.replanning.dubins_refresh

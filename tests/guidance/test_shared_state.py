@@ -49,8 +49,8 @@ def _key(r):
 
 def test_flights_in_threads_equal_serial_flights():
     fs = build(load_scenario("paper-nominal")).flight
-    flights = [fs, dataclasses.replace(fs, guidance=dataclasses.replace(
-        fs.guidance, mpc_preturn_s=1.0))]
+    flights = [fs, dataclasses.replace(fs, guidance=fs.guidance.replace(
+        mpc_preturn_s=1.0))]
     serial = [_key(simulate(f)) for f in flights]
     with ThreadPoolExecutor(max_workers=2) as ex:
         threaded = [_key(r) for r in ex.map(simulate, flights * 2)]

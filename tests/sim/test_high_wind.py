@@ -17,7 +17,8 @@ from foilpath.environment.wind import SteadyWind
 from foilpath.guidance.high_wind import drift_plan
 from foilpath.guidance.plan import GuidanceState, PlannerConfig
 from foilpath.scenario import build, load_scenario, reference_kinematics
-from foilpath.sim.closed_loop import FlightSetup, _Active, simulate
+from foilpath.sim.closed_loop import FlightSetup, simulate
+from foilpath.sim.reference import ActivePlan
 
 PARAMS = reference_kinematics()
 V = PARAMS.v_ss_mps
@@ -33,7 +34,7 @@ def test_crab_compensation_faces_the_wind_on_a_backward_drift():
     st = GuidanceState(-250.0, 0.0, 150.0, 0.0)
     wind = (9.0, 0.0)  # blowing to the north
     p = drift_plan(st, (0.0, 0.0), wind, PARAMS, PlannerConfig())
-    a = _Active(p, 0.0, 0.02)
+    a = ActivePlan(p, 0.0, 0.02)
     a.wind_now = wind
     a.v_air = V
     t_final = np.linspace(p.path.t_s[-1] - 0.8 * p.extras["final_leg_s"], p.path.t_s[-1] - 1.0,

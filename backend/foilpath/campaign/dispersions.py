@@ -163,6 +163,7 @@ def make_run_scenario(campaign: Campaign, k: int, guidance: str | None = None) -
     doc = base.to_json()
     doc["name"] = f"{campaign.name}#{k}"[:200]
     doc["guidance"]["method"] = guidance or campaign.method
+    doc["guidance"]["profile"] = campaign.guidance_profile
     doc["simulation"]["seed"] = simulation_seed(campaign.seed, k)
 
     # wind: direction, then speed (stream "wind")

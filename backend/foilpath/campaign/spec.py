@@ -295,6 +295,9 @@ class Campaign(_Model):
     runs: int = Field(100, ge=1, le=MAX_RUNS)
     seed: int = Field(1, ge=0, le=2**63 - 1)
     guidance: Literal["bezier", "baseline"] | None = None
+    profile: Literal["foilpath", "paper"] | None = Field(None, description=(
+        "guidance profile of every run (overrides base.guidance.profile; "
+        "docs/guidance-profiles.md)"))
     dispersions: Dispersions = Dispersions()
 
     @field_validator("base", mode="before")
@@ -325,10 +328,18 @@ class Campaign(_Model):
         """Guidance method of the runs: ``guidance`` or else the base scenario's."""
         return self.guidance or self.base.guidance.method
 
+    @property
+    def guidance_profile(self) -> str:
+        """Guidance profile of the runs: ``profile`` or else the base scenario's."""
+        return self.profile or self.base.guidance.profile
+
     def with_overrides(self, runs: int | None = None, seed: int | None = None,
-                       guidance: str | None = None) -> Campaign:
-        """Copy with another run count, master seed or guidance method (validated)."""
+                       guidance: str | None = None, profile: str | None = None) -> Campaign:
+        """Copy with another run count, master seed, guidance method or guidance profile
+        (validated)."""
         doc = self.to_json()
+        if profile is not None:
+            doc["profile"] = profile
         if runs is not None:
             doc["runs"] = runs
         if seed is not None:

@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .angles import wrap_angle
+
 WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 """The six Dubins words, in the order the solver tries them (ties keep this order)."""
 
@@ -57,16 +59,6 @@ def _mod2pi(a: float) -> float:
     """Angle in [0, 2 pi), with values a rounding error below 2 pi snapped to 0."""
     r = a % _TWO_PI
     return 0.0 if r > _TWO_PI - _SNAP else r
-
-
-def wrap_angle(a):
-    """Wrap angle(s) in rad to (-pi, pi] (scalar or array)."""
-    # the modulo of a tiny negative number rounds to 2π, which would give −π: fold it back
-    if np.ndim(a) == 0:
-        r = math.pi - (math.pi - float(a)) % _TWO_PI
-        return r + _TWO_PI if r <= -math.pi else r
-    r = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), _TWO_PI)
-    return np.where(r <= -np.pi, r + _TWO_PI, r)
 
 
 def _advance(n, e, psi, sigma: int, rho: float, ds):

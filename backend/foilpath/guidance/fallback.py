@@ -76,7 +76,8 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from foilpath.environment.terrain import Heightfield
-from foilpath.geometry.dubins import DubinsPath, dubins_shortest, dubins_to_point, wrap_angle
+from foilpath.geometry.angles import wrap_angle
+from foilpath.geometry.dubins import DubinsPath, dubins_shortest, dubins_to_point
 from foilpath.guidance.plan import RATE_MARGIN, GuidanceState, Plan, PlannerConfig, PlanPath
 from foilpath.vehicle.parameters import KinematicParams
 

@@ -31,7 +31,8 @@ import math
 
 import numpy as np
 
-from ..geometry.dubins import dubins_shortest, wrap_angle
+from ..geometry.angles import wrap_angle
+from ..geometry.dubins import dubins_shortest
 from ..vehicle.parameters import KinematicParams
 from .plan import GuidanceState
 

@@ -8,14 +8,26 @@ ahead, warm-started from the plan being flown (Eq. 15), and takes over after tha
 ``circle_retry_s``, the Dubins path to the ground.  The guidance only ever sees the
 estimated wind.  The flight ends at ground contact with the terrain.
 
-Loop, at the simulation step Δt (0.02 s by default):
+:class:`Flight` is the loop as a named sequence of stages over one state record
+(:class:`LoopState`), one call of :meth:`Flight.step` per simulation step Δt (0.02 s by
+default):
 
-1. true wind at the vehicle (mean profile + gusts), estimator update;
-2. guidance: plan switching, d_err, replanning;
-3. MPC (Eqs. 16-20) → asymmetric brake δ_a → brake commands → rate/range-limited
-   actuators;
-4. one RK4 step of the 6DOF plant;
-5. ground contact test against the heightfield (relative to the target's ground).
+1. :meth:`~Flight.contact` — ground contact against the heightfield (terminal event);
+2. :meth:`~Flight.sense` — true wind at the vehicle (mean profile + gusts), estimator,
+   navigation sensors;
+3. :meth:`~Flight.replan` — plan switching, d_err, the replanning policy (Eq. 14,
+   periodic, circle retry, Dubins refresh);
+4. :meth:`~Flight.reference` — cross-track correction and crab compensation of the
+   desired yaw;
+5. :meth:`~Flight.control` — MPC (Eqs. 16-20) → asymmetric brake δ_a, flare → brake
+   commands → rate/range-limited actuators;
+6. :meth:`~Flight.record` — histories at the output rate;
+7. :meth:`~Flight.advance` — one RK4 step of the 6DOF plant.
+
+A caller can drive it (:meth:`Flight.updates` yields the new plans, events and history
+samples every so many steps, and stops between two steps when the caller stops
+iterating); :func:`simulate` runs it to the end and returns the
+:class:`~foilpath.sim.results.SimulationResult`.
 
 All randomness comes from generators spawned from ``FlightSetup.seed``: same setup →
 bit-identical result (wall-clock fields aside).
@@ -27,20 +39,21 @@ import dataclasses
 import functools
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control.mpc import DesiredYaw, MPCConfig, MPCController
+from ..control.mpc import MPCConfig, MPCController
 from ..control.turn_model import TurnModel
 from ..environment.estimator import make_estimator
 from ..environment.sensors import NavSensors, SensorConfig, unwrap_near
 from ..environment.terrain import Heightfield, bilinear_height
 from ..environment.wind import SteadyWind, WindField
-from ..guidance.fallback import dubins_fallback, into_wind_fallback, wind_triangle
-from ..guidance.plan import GuidanceState, Plan, PlannerConfig
-from ..guidance.planner import N_FINAL_APPROACH, warmup
+from ..guidance.fallback import dubins_fallback, into_wind_fallback
+from ..guidance.plan import GuidanceState, Plan, PlanKind, PlannerConfig
 from ..guidance.planner import plan as bezier_plan
+from ..guidance.planner import warmup
 from ..vehicle import sixdof as sd
 from ..vehicle.parameters import KinematicParams
 from ..vehicle.reference import (
@@ -52,98 +65,30 @@ from ..vehicle.reference import (
     params_array,
     trim,
 )
+from .reference import ActivePlan, predict_state
 from .results import (
     HISTORY_FIELDS,
+    INTO_WIND_TOLERANCE_DEG,
     SENSED_HISTORY_FIELDS,
     Event,
+    EventKind,
     PlanRecord,
+    ReplanReason,
     SimulationResult,
     landing_heading_rel_wind_deg,
     landing_wind,
     predicted_miss_text,
 )
+from .settings import GuidanceSettings
+
+__all__ = ["TERRAIN_STRIKE_HEIGHT_M", "Flight", "FlightSetup", "FlightUpdate",
+           "GuidanceSettings", "LoopState", "simulate"]
 
 TERRAIN_STRIKE_HEIGHT_M = 5.0
 """Ground contact where the terrain is this much above the target's ground is a strike."""
 
-
-@dataclass(frozen=True)
-class GuidanceSettings:
-    """Closed-loop guidance settings (Fowler & Rogers Eqs. 13-14, Table 1).
-
-    Attributes
-    ----------
-    d_tol_m, d_0_m : float
-        Replanning threshold d_max = (z/z0) d_tol + d_0, m (Eq. 14; 150 ft, 50 ft).
-    replan_lead_s : float
-        Replan from the state predicted this far ahead; the new plan takes over then, s.
-    circle_retry_s : float
-        Bézier retry period while circling, s.
-    min_replan_interval_s : float
-        Shortest time between two tracking-error replans, s.
-    replan_min_altitude_m : float
-        No replanning below this height above the ground under the vehicle, m.
-    mpc_horizon_s, mpc_preturn_s : float
-        H_p and t_pre (Table 1: 2.5 s, 1.4 s).
-    method : {"bezier", "baseline"}
-        Guidance law: the Bézier planner, or the baseline spiral for comparison.
-    baseline_period_s : float
-        Re-plan period of the baseline guidance, s.
-    cross_track_lookahead_m : float
-        Cross-track correction added to the desired yaw, Δψ = −atan(e_ct / L), with L at
-        least this look-ahead distance, m; 0 switches it off (the paper's pure yaw tracking, where
-        only replanning corrects position errors).
-    cross_track_lookahead_s : float
-        The look-ahead also grows with the planned ground speed: L = max(L_min, V_g T),
-        T this time, s (a fixed short L at high ground speed closes the position loop
-        at about the vehicle's roll-yaw frequency and makes it ring).
-    cross_track_filter_s : float
-        Time constant of the first-order low-pass on the correction, s.
-    cross_track_max_rad : float
-        Largest correction, rad.
-    replan_period_s : float
-        Besides the Eq. 14 trigger, replan every this many seconds while a Bézier plan is
-        flown and the final approach has not begun; such a periodic plan replaces the
-        current one only when it is a Bézier plan (Sec. II.D: "a previous valid path may
-        be kept").  0 switches periodic replanning off (the paper's trigger only), s.
-    crab_compensation : bool
-        Track the plan's ground course with the yaw the current wind estimate asks for,
-        instead of the plan's yaw (computed with the wind at planning time).
-    keep_bezier : bool
-        When a tracking-error replan finds no Bézier path, keep flying the Bézier plan
-        instead of switching to the fallback (Sec. II.D allows either).
-    dubins_refresh : bool
-        Once on the Dubins fallback, re-solve it every ``replan_period_s`` from the
-        predicted state with the newest wind estimate (the paper stops planning).
-    flare_height_m : float
-        Flare: from the first step the (sensed) height above the ground under the
-        (sensed) position is at or below this, both brakes are pulled by ``flare_brake``
-        on top of the MPC's asymmetric command, to the ground (latched), m; 0 switches
-        it off (the paper's flight, docs/sensing.md).
-    flare_brake : float
-        Symmetric brake deflection added by the flare, in (0, 1].
-    """
-
-    d_tol_m: float = 150 * 0.3048
-    d_0_m: float = 50 * 0.3048
-    replan_lead_s: float = 1.0
-    circle_retry_s: float = 5.0
-    min_replan_interval_s: float = 2.0
-    replan_min_altitude_m: float = 10.0
-    mpc_horizon_s: float = 2.5
-    mpc_preturn_s: float = 1.4
-    method: str = "bezier"
-    baseline_period_s: float = 5.0
-    cross_track_lookahead_m: float = 5.0
-    cross_track_lookahead_s: float = 2.0
-    cross_track_filter_s: float = 0.5
-    cross_track_max_rad: float = 0.5
-    replan_period_s: float = 1.0
-    crab_compensation: bool = True
-    keep_bezier: bool = False
-    dubins_refresh: bool = True
-    flare_height_m: float = 0.0
-    flare_brake: float = 1.0
+_FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
+"""Plan kinds refreshed by the periodic replan (and warm-started from)."""
 
 
 @dataclass(frozen=True)
@@ -223,89 +168,590 @@ def _controller(fit: VehicleFit, dt: float, g: GuidanceSettings) -> MPCControlle
     """A fresh controller for one run (its own command-hold state); its gains (Eq. 20)
     are computed once per configuration and shared read-only (``control.mpc.mpc_gains``)."""
     return MPCController(MPCConfig(turn_model=TurnModel.from_fit(fit), dt_s=dt,
-                                   horizon_s=g.mpc_horizon_s, preturn_s=g.mpc_preturn_s))
+                                   horizon_s=g.mpc.horizon_s, preturn_s=g.mpc.preturn_s))
 
 
-class _Active:
-    """The plan being flown, on the simulation time base."""
+@dataclass
+class Nav:
+    """What the guidance and the MPC read this step (sensed, or the truth with the
+    sensors off): position (m), height above target ground (m), yaw (rad, unwrapped),
+    yaw rate (rad/s), the ground height under the position (m), ground velocity (m/s)."""
 
-    __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
-                 "wind_now", "v_air")
+    north_m: float
+    east_m: float
+    altitude_m: float
+    yaw_rad: float
+    yaw_rate_rad_s: float
+    ground_m: float
+    v_ne: tuple | None = None
+    true_v_ne: tuple | None = None
 
-    def __init__(self, plan: Plan, t0: float, dt: float):
-        self.plan = plan
-        self.t0 = t0
-        p = plan.path
-        self.desired = DesiredYaw.from_samples(np.asarray(p.t_s) + t0, p.heading_rad, dt)
-        self.t = np.asarray(p.t_s) + t0
-        self.n = np.asarray(p.north_m)
-        self.e = np.asarray(p.east_m)
-        self.h = np.asarray(p.altitude_m)
-        if self.t.size >= 2 and self.t[-1] > self.t[0]:
-            tt = self.t + 1e-9 * np.arange(self.t.size)  # strictly increasing for gradient
-            self.vn = np.gradient(self.n, tt)
-            self.ve = np.gradient(self.e, tt)
+    @property
+    def height_m(self) -> float:
+        """Height above the ground under the vehicle, m."""
+        return self.altitude_m - self.ground_m
+
+
+@dataclass
+class LoopState:
+    """The mutable state of one flight, advanced by :meth:`Flight.step`.
+
+    Attributes
+    ----------
+    t, k : float, int
+        Time from hand-off (s) and step count.
+    x, x_prev : ndarray
+        6DOF state now and one step before (``vehicle.sixdof`` layout).
+    ground_prev : float
+        True terrain height under the previous state, m.
+    brakes : ndarray (2,)
+        Actuator positions (left, right).
+    active, pending : ActivePlan, ActivePlan or None
+        The plan flown, and a plan made that takes over at its ``t0``.
+    bezier_planning_over : bool
+        The Dubins fallback was entered: no Bézier replanning any more (Sec. II.D; with
+        ``dubins_refresh`` the Dubins path is still re-solved).
+    last_replan, last_plan_made, last_retry : float
+        Times of the last replan of any kind (periodic attempts that kept the plan
+        included), of the last plan made to be flown, and of the last circle retry, s.
+    planner_timed_out : bool
+        A flown planner call stopped on its wall-clock cap.
+    wind_lp : list
+        Low-passed wind estimate for the crab, m/s.
+    ct_lp : float
+        Low-passed cross-track correction, rad.
+    psi_nav : float
+        Sensed yaw, unwrapped, rad.
+    d_err : float
+        Tracking error of Eq. 13 this step, m.
+    t_flare : float or None
+        When the flare began, s.
+    end : str or None
+        Why the flight ended: "ground contact", "time limit", "error".
+    impact : tuple or None
+        (time s, interpolated state, terrain height m) of ground contact.
+    """
+
+    t: float
+    k: int
+    x: np.ndarray
+    x_prev: np.ndarray
+    active: ActivePlan
+    brakes: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    ground_prev: float = math.nan
+    pending: ActivePlan | None = None
+    bezier_planning_over: bool = False
+    last_replan: float = 0.0
+    last_plan_made: float = 0.0
+    last_retry: float = 0.0
+    planner_timed_out: bool = False
+    wind_lp: list = field(default_factory=lambda: [0.0, 0.0])
+    ct_lp: float = 0.0
+    psi_nav: float = 0.0
+    d_err: float = 0.0
+    t_flare: float | None = None
+    end: str | None = None
+    impact: tuple | None = None
+
+
+@dataclass(frozen=True)
+class FlightUpdate:
+    """What a flight produced since the previous update (:meth:`Flight.updates`).
+
+    Attributes
+    ----------
+    t_s : float
+        Simulation time at the update, s.
+    plans : tuple of PlanRecord
+    events : tuple of Event
+    history : dict of str → ndarray
+        The history samples recorded since the previous update.
+    done : bool
+        The flight has ended (:meth:`Flight.result` is available).
+    """
+
+    t_s: float
+    plans: tuple
+    events: tuple
+    history: dict
+    done: bool
+
+
+class Flight:
+    """One closed-loop drop, stepped (module docstring for the stages).
+
+    Parameters
+    ----------
+    setup : FlightSetup
+        Or any object with a ``flight`` attribute holding one (``scenario.ScenarioSetup``).
+
+    Notes
+    -----
+    Construction makes the initial plan at hand-off.  :meth:`step` advances one Δt and
+    returns False once the flight has ended; :meth:`run` steps to the end;
+    :meth:`result` assembles the :class:`SimulationResult` of an ended flight.
+    """
+
+    def __init__(self, setup):
+        fs: FlightSetup = setup.flight if hasattr(setup, "flight") else setup
+        self.fs = fs
+        self.wall0 = time.perf_counter()
+        warmup()
+        self.dt = fs.dt_s
+        self.g = fs.guidance
+        ss = np.random.SeedSequence(fs.seed)
+        rng_gust, rng_est = (np.random.default_rng(s) for s in ss.spawn(2))
+        self.wind = WindField.create(fs.mean_wind, fs.gusts, rng=rng_gust)
+        self.est = make_estimator(fs.estimator, rng_est, airspeed_mps=fs.kinematics.v_ss_mps)
+        # sensors: a third child of the seed (the gust and estimator streams are unchanged)
+        sens = fs.sensors if fs.sensors is not None else SensorConfig()
+        self.nav = (NavSensors(sens, [np.random.default_rng(c) for c in ss.spawn(1)[0].spawn(3)])
+                    if sens.enabled else None)
+        tr, self.p_arr = _trim(fs.vehicle)
+        self.v_air_trim = float(tr.airspeed_mps)  # sets the Dryden time scales
+        self.target = np.asarray(fs.target_ne, dtype=float)
+        self.hf_args = fs.terrain.kernel_args
+        st0 = fs.state
+        self.h0 = st0.altitude_m
+        w0 = self.wind.mean_at(self.h0)
+        x = initial_state(fs.vehicle, st0.north_m, st0.east_m, self.h0, st0.heading_rad,
+                          (w0[0], w0[1], 0.0), trimmed=tr)
+        self.u = np.zeros(sd.N_INPUTS)
+        self.cmd = np.zeros(2)
+        self.mpc = _controller(fs.fit, self.dt, self.g)
+        self.mpc.reset()
+        self.events: list[Event] = []
+        self.records: list[PlanRecord] = []
+        self.solve_times: list[float] = []
+        self.hist = {k: [] for k in HISTORY_FIELDS
+                     + (SENSED_HISTORY_FIELDS if self.nav else ())}
+        self.n_max = int(math.ceil(fs.max_time_s / self.dt))
+        self._w = None
+
+        # the initial plan at hand-off: the estimator has seen the wind once
+        self.w_first = self.wind.sample(0.0, self.h0, self.v_air_trim, self.dt)
+        self.est.update(0.0, (self.w_first.w_n, self.w_first.w_e), self.dt)
+        psi_nav = float(x[sd.X_PSI])  # the hand-off heading is known (unwrapping reference)
+        if self.nav is not None or self.est.uses_navigation:
+            v0 = sd.ned_velocity(x)
+            sol = (self.nav.update(0.0, st0.north_m, st0.east_m, self.h0, v0[0], v0[1],
+                                   psi_nav) if self.nav is not None else None)
+            if self.est.uses_navigation:
+                self.est.observe(0.0, (sol.v_north_mps, sol.v_east_mps) if sol
+                                 else (v0[0], v0[1]),
+                                 unwrap_near(sol.yaw_rad, psi_nav) if sol else psi_nav)
+        first = self._solve(0.0, st0, ReplanReason.INITIAL, None)
+        self._commit(0.0, first, ReplanReason.INITIAL)
+        west = self.est.estimate()
+        self.s = LoopState(t=0.0, k=0, x=x, x_prev=x, active=self._active(first, 0.0),
+                           bezier_planning_over=first.kind == PlanKind.DUBINS,
+                           planner_timed_out=bool(first.timed_out),
+                           wind_lp=[west[0], west[1]], psi_nav=psi_nav)
+        if first.kind in (PlanKind.CIRCLE, PlanKind.DUBINS):
+            self._event(0.0, EventKind.FALLBACK_ENTRY, first.kind)
+        self.a_lp = 1.0 - math.exp(-self.dt / max(self.g.tracking.crab_filter_s, 1e-9))
+        self.a_ct = 1.0 - math.exp(-self.dt / max(self.g.tracking.cross_track_filter_s, 1e-9))
+
+    # ----------------------------------------------------------------- logging
+    def _event(self, t: float, kind: EventKind, detail: str = "") -> None:
+        self.events.append(Event(t, kind, detail))
+
+    def _active(self, plan: Plan, t0: float) -> ActivePlan:
+        return ActivePlan(plan, t0, self.dt, cross_limit=self.g.tracking.crab_cross_limit)
+
+    def _solve(self, t_now: float, state: GuidanceState, reason: ReplanReason,
+               previous: Plan | None, quick: bool = False) -> Plan | None:
+        """A plan from ``state`` with the newest wind estimate (not yet logged); None when
+        a quick periodic refresh found nothing better than the plan being flown."""
+        fs = self.fs
+        west = self.est.estimate()
+        w_plan = (west[0], west[1])
+        if self.g.method == "baseline":
+            from ..guidance.baseline import plan_baseline
+            p = plan_baseline(state, self.target, w_plan, fs.kinematics, fs.planner,
+                              fs.terrain)
         else:
-            self.vn = self.ve = np.zeros_like(self.n)
-        self.corr = 0.0
-        self.wind_now = None
-        self.v_air = 0.0
-        # time the final approach begins (Bézier plans: the FAP sample)
-        if plan.kind == "bezier" and self.t.size > N_FINAL_APPROACH:
-            self.fap_time = float(self.t[-N_FINAL_APPROACH])
+            t_call = time.perf_counter()
+            p = bezier_plan(state, self.target, w_plan, fs.kinematics, fs.planner, fs.terrain,
+                            previous=previous, quick=quick)
+            if p is None:
+                self.solve_times.append(time.perf_counter() - t_call)
+                return None
+        self.solve_times.append(p.solve_time_s)
+        return p
+
+    def _commit(self, t_now: float, p: Plan, reason: ReplanReason,
+                d_err: float = math.nan) -> None:
+        """Log a plan that will be flown (it takes over after the replanning lead)."""
+        active_from = t_now if reason == ReplanReason.INITIAL else (
+            t_now + self.g.replanning.replan_lead_s)
+        self.records.append(PlanRecord(t_now, reason, p, d_err, active_from_s=active_from))
+        if reason == ReplanReason.DUBINS_REFRESH:
+            detail = f"{reason}: {predicted_miss_text(p)}"
         else:
-            self.fap_time = float(self.t[-1])
+            detail = (f"{reason}: {p.kind}{'' if not p.n_curves else f' ({p.n_curves} curves)'}"
+                      f", {predicted_miss_text(p)}, {p.reason}")
+        self._event(t_now, EventKind.PLAN, detail)
 
-    def cross_track(self, t: float, n: float, e: float) -> tuple[float, float]:
-        """Signed distance to the right of the desired ground track at time t (m) and
-        the planned ground speed there (m/s)."""
-        pn = np.interp(t, self.t, self.n)
-        pe = np.interp(t, self.t, self.e)
-        vn = np.interp(t, self.t, self.vn)
-        ve = np.interp(t, self.t, self.ve)
-        vm = math.hypot(vn, ve)
-        if vm < 1e-6:
-            return 0.0, 0.0
-        return ((n - pn) * (-ve) + (e - pe) * vn) / vm, vm
+    # ----------------------------------------------------------------- stages
+    def contact(self) -> tuple | None:
+        """Stage 1: the true (n, e, h, ground) now, or None after ground contact (the
+        contact is interpolated between the previous and this step)."""
+        s = self.s
+        x = s.x
+        n_, e_, h_ = x[sd.X_N], x[sd.X_E], -x[sd.X_D]
+        ground = bilinear_height(*self.hf_args, n_, e_)
+        if math.isnan(ground):
+            if not self.events or self.events[-1].kind != EventKind.OFF_GRID:
+                self._event(s.t, EventKind.OFF_GRID,
+                            "left the terrain grid; ground taken as the target's level")
+            ground = 0.0
+        if h_ <= ground:
+            gp = s.ground_prev
+            a_prev = -s.x_prev[sd.X_D] - gp if not math.isnan(gp) else 0.0
+            a_now = h_ - ground
+            f = a_prev / (a_prev - a_now) if a_prev > a_now and a_prev > 0 else 1.0
+            xi = s.x_prev + f * (x - s.x_prev)
+            s.impact = (s.t - (1.0 - f) * self.dt, xi,
+                        gp + f * (ground - gp) if not math.isnan(gp) else ground)
+            s.end = EventKind.GROUND_CONTACT
+            return None
+        return n_, e_, h_, ground
 
-    def __call__(self, ts):
-        """Desired yaw over the MPC horizon (rad, unwrapped like the plan's).
+    def sense(self, truth: tuple) -> Nav:
+        """Stage 2: wind at the vehicle, estimator update, navigation sensors."""
+        s, x = self.s, self.s.x
+        n_, e_, h_, ground = truth
+        if s.k == 0:
+            w = self.w_first  # sampled for the initial plan
+        else:
+            w = self.wind.sample(s.t, h_, self.v_air_trim, self.dt)
+            self.est.update(s.t, (w.w_n, w.w_e), self.dt)
+        self._w = w
+        v_nav = vel = None
+        if self.nav is not None or self.est.uses_navigation:
+            vel = sd.ned_velocity(x)
+            if self.nav is not None:
+                sol = self.nav.update(s.t, n_, e_, h_, vel[0], vel[1], x[sd.X_PSI])
+                n_, e_, h_ = sol.north_m, sol.east_m, sol.altitude_m
+                s.psi_nav = unwrap_near(sol.yaw_rad, s.psi_nav)
+                v_nav = (sol.v_north_mps, sol.v_east_mps)
+                ground = bilinear_height(*self.hf_args, n_, e_)
+                if math.isnan(ground):
+                    ground = 0.0
+            else:
+                s.psi_nav = x[sd.X_PSI]
+                v_nav = (vel[0], vel[1])
+            if self.est.uses_navigation:
+                self.est.observe(s.t, v_nav, s.psi_nav)
+        else:
+            s.psi_nav = x[sd.X_PSI]
+        phi, theta = x[sd.X_PHI], x[sd.X_THETA]
+        r_yaw = (x[sd.X_Q] * math.sin(phi) + x[sd.X_R] * math.cos(phi)) / math.cos(theta)
+        return Nav(n_, e_, h_, s.psi_nav, r_yaw, ground, v_nav,
+                   None if vel is None else (vel[0], vel[1]))
 
-        Without crab compensation: the plan's yaw plus the cross-track correction.  With
-        it (``wind_now`` set): the yaw that holds the plan's ground course, turned by the
-        cross-track correction, in the *current* wind estimate (wind triangle, Fig. 4),
-        so a wind that changed since planning does not push the parafoil off its track.
-        """
-        base = self.desired.at(ts)
-        if self.wind_now is None:
-            return base + self.corr
-        vn = np.interp(ts, self.t, self.vn)
-        ve = np.interp(ts, self.t, self.ve)
-        course = np.arctan2(ve, vn) + self.corr
-        v = self.v_air
-        # of the two wind-triangle roots (both flyable on a downwind course when the wind
-        # is above the airspeed) the one nearer the plan's yaw: facing into the wind and
-        # drifting backwards is not the same as running downwind on the same course
-        hdg, vg = wind_triangle(course, self.wind_now, v, near_heading=base,
-                                cross_limit=0.95)
-        high = math.hypot(*self.wind_now) > v
-        ok = (np.hypot(vn, ve) > 1e-3) & np.isfinite(vg) & (high | (vg > 0.05 * v))
-        return np.where(ok, base + (hdg - base + np.pi) % (2 * np.pi) - np.pi, base + self.corr)
+    def _predict(self, nav: Nav) -> GuidanceState:
+        """The state ``replan_lead_s`` ahead that a replan starts from (one prediction
+        for every replan and refresh: :func:`~foilpath.sim.reference.predict_state`)."""
+        return predict_state(nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad,
+                             nav.yaw_rate_rad_s, self.est.estimate(), self.fs.kinematics,
+                             self.g.replanning.replan_lead_s)
 
-    def d_err(self, t: float, n: float, e: float, h: float) -> float:
-        """Eq. 13: distance from the desired position at time t, m."""
-        dn = n - np.interp(t, self.t, self.n)
-        de = e - np.interp(t, self.t, self.e)
-        dh = h - np.interp(t, self.t, self.h)
-        return math.sqrt(dn * dn + de * de + dh * dh)
+    def _trigger(self, nav: Nav) -> ReplanReason | None:
+        """The replanning policy: why a new plan is wanted now, if at all."""
+        s, rp = self.s, self.g.replanning
+        kind = s.active.kind
+        if self.g.method == "baseline":
+            return ReplanReason.PERIODIC if s.t - s.last_replan >= self.g.baseline_period_s \
+                else None
+        if kind == PlanKind.CIRCLE:
+            if s.t - s.last_retry >= rp.circle_retry_s:
+                s.last_retry = s.t
+                return ReplanReason.CIRCLE_RETRY
+            return None
+        d_max = (nav.altitude_m / self.h0) * rp.d_tol_m + rp.d_0_m  # Eq. 14
+        # the minimum interval runs from the last plan made to be flown, not from the last
+        # periodic attempt (attempts that keep the plan, every second, would otherwise
+        # hold the Eq. 14 trigger off for good)
+        if s.d_err > d_max and s.t - s.last_plan_made >= rp.min_replan_interval_s:
+            return ReplanReason.TRACKING_ERROR
+        if (rp.replan_period_s > 0.0 and kind in _FLOWN_BY_PERIODIC
+                and s.t - s.last_replan >= rp.replan_period_s
+                and s.t + rp.replan_lead_s < s.active.fap_time - rp.periodic_stop_before_fap_s):
+            return ReplanReason.PERIODIC
+        return None
 
+    def _refresh_dubins(self, nav: Nav) -> None:
+        """The Dubins path re-solved from the predicted state with the newest estimate."""
+        s, fs = self.s, self.fs
+        lead = self.g.replanning.replan_lead_s
+        west = self.est.estimate()
+        pred = self._predict(nav)
+        t_call = time.perf_counter()
+        # a best-effort approach (reach_rule "fap") keeps its final-heading rule
+        rule = s.active.plan.extras.get("best_effort")
+        newp = (into_wind_fallback if rule == "into_wind" else dubins_fallback)(
+            pred, self.target, (west[0], west[1]), fs.kinematics, fs.planner, fs.terrain)
+        newp = dataclasses.replace(
+            newp, solve_time_s=time.perf_counter() - t_call, reason="Dubins refresh",
+            extras={**newp.extras, "best_effort": rule} if rule else newp.extras)
+        self.solve_times.append(newp.solve_time_s)
+        s.last_replan = s.t
+        if (rule == "into_wind" and "aim_point_ne" not in newp.extras
+                and "aim_point_ne" in s.active.plan.extras):
+            # the refresh found no into-wind approach with its final leg any more (low,
+            # late): the path being flown still ends into the wind, so it is kept
+            self._event(s.t, EventKind.KEPT_PLAN, f"{ReplanReason.DUBINS_REFRESH}: no "
+                        "into-wind approach left; the Dubins path being flown is kept")
+            return
+        self._commit(s.t, newp, ReplanReason.DUBINS_REFRESH, s.d_err)
+        s.pending = self._active(newp, s.t + lead)
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    def replan(self, nav: Nav) -> None:
+        """Stage 3: switch to a pending plan that is due, d_err (Eq. 13), replanning."""
+        s, rp = self.s, self.g.replanning
+        if s.pending is not None and s.t >= s.pending.t0 - 1e-9:
+            s.active, s.pending = s.pending, None
+            self.mpc.reset()
+        s.d_err = s.active.d_err(s.t, nav.north_m, nav.east_m, nav.altitude_m)
+        high_enough = nav.height_m > rp.replan_min_altitude_m
+        if (s.bezier_planning_over and rp.dubins_refresh and s.pending is None
+                and s.active.kind == PlanKind.DUBINS
+                and s.t - s.last_replan >= rp.replan_period_s and high_enough):
+            self._refresh_dubins(nav)
+        if s.bezier_planning_over or s.pending is not None or not high_enough:
+            return
+        reason = self._trigger(nav)
+        if reason is None:
+            return
+        kind = s.active.kind
+        pred = self._predict(nav)
+        prev = s.active.plan if kind in _FLOWN_BY_PERIODIC else None
+        # a periodic refresh is quick (warm start and one guess) unless the wind regime
+        # changed under a drift plan: the estimate fell below V_ss, so the approach must
+        # be planned afresh (Sec. II.E's rule is the estimate against V_ss)
+        west = self.est.estimate()
+        regime_changed = (kind == PlanKind.DRIFT
+                          and math.hypot(west[0], west[1]) < self.fs.kinematics.v_ss_mps)
+        quick = reason == ReplanReason.PERIODIC and not regime_changed
+        newp = self._solve(s.t, pred, reason, prev, quick=quick)
+        s.last_replan = s.t
+        if newp is None:  # a periodic refresh found nothing better: keep flying the plan
+            self._event(s.t, EventKind.PERIODIC_REPLAN, "kept the current plan")
+            return
+        if reason == ReplanReason.CIRCLE_RETRY and newp.kind == PlanKind.CIRCLE:
+            self._event(s.t, EventKind.CIRCLE_RETRY, "no Bézier path yet")  # circle kept
+            return
+        if rp.keep_bezier and kind == PlanKind.BEZIER and newp.kind != PlanKind.BEZIER:
+            # Sec. II.D: "if a previous valid path exists, it may be kept"
+            self._event(s.t, EventKind.KEPT_PLAN, f"{reason}: replan gave {newp.kind}; "
+                        "the Bézier plan being flown is kept")
+            return
+        self._commit(s.t, newp, reason, s.d_err)
+        s.last_plan_made = s.t
+        s.planner_timed_out = s.planner_timed_out or bool(newp.timed_out)
+        if kind == PlanKind.CIRCLE and newp.kind == PlanKind.BEZIER:
+            self._event(s.t, EventKind.FALLBACK_EXIT, "Bézier path found")
+        elif newp.kind in (PlanKind.CIRCLE, PlanKind.DUBINS) and kind != newp.kind:
+            self._event(s.t, EventKind.FALLBACK_ENTRY, newp.kind)
+        if newp.kind == PlanKind.DUBINS:
+            s.bezier_planning_over = True
+        if newp.kind == PlanKind.CIRCLE:
+            s.last_retry = s.t
+        s.pending = self._active(newp, s.t + rp.replan_lead_s)
+
+    def reference(self, nav: Nav) -> None:
+        """Stage 4: the cross-track correction and the crab's wind on the active plan."""
+        s, tk = self.s, self.g.tracking
+        if tk.cross_track_lookahead_m > 0.0:
+            ct, vg = s.active.cross_track(s.t, nav.north_m, nav.east_m)
+            look = max(tk.cross_track_lookahead_m, tk.cross_track_lookahead_s * vg)
+            corr = -math.atan(ct / look)
+            corr = max(-tk.cross_track_max_rad, min(tk.cross_track_max_rad, corr))
+            # low-passed: each new plan starts at a *predicted* position, so the error
+            # jumps by a metre or two at every switch; unfiltered, those steps ring the
+            # roll-yaw mode at the replanning rate
+            s.ct_lp += self.a_ct * (corr - s.ct_lp)
+            s.active.corr = s.ct_lp
+        if tk.crab_compensation:
+            west = self.est.estimate()
+            s.wind_lp[0] += self.a_lp * (west[0] - s.wind_lp[0])
+            s.wind_lp[1] += self.a_lp * (west[1] - s.wind_lp[1])
+            s.active.wind_now = (s.wind_lp[0], s.wind_lp[1])
+            s.active.v_air = self.fs.kinematics.v_ss_mps
+
+    def control(self, nav: Nav) -> float:
+        """Stage 5: MPC → δ_a, the flare, actuators; the plant's inputs.  Returns δ_a."""
+        s, fl = self.s, self.g.flare
+        da = self.mpc.command(s.t, nav.yaw_rad, nav.yaw_rate_rad_s, s.active)
+        cmd = self.cmd
+        cmd[0] = -da if da < 0.0 else 0.0
+        cmd[1] = da if da > 0.0 else 0.0
+        if fl.height_m > 0.0 and (s.t_flare is not None or nav.height_m <= fl.height_m):
+            if s.t_flare is None:
+                s.t_flare = s.t
+                self._event(s.t, EventKind.FLARE, f"{nav.height_m:.1f} m above the ground "
+                            f"(sensed): both brakes +{fl.brake:g}")
+            cmd[0] = min(1.0, cmd[0] + fl.brake)
+            cmd[1] = min(1.0, cmd[1] + fl.brake)
+        s.brakes = sd.actuator_step(s.brakes, cmd, self.dt, sd.ACTUATOR_RATE_MAX)
+        u, w = self.u, self._w
+        u[sd.U_DS] = 0.5 * (s.brakes[0] + s.brakes[1])
+        u[sd.U_DA] = s.brakes[1] - s.brakes[0]
+        u[sd.U_WN] = w.w_n
+        u[sd.U_WE] = w.w_e
+        u[sd.U_WD] = -w.w_up
+        return da
+
+    def record(self, truth: tuple, nav: Nav, da: float) -> None:
+        """Stage 6: history samples every ``history_every`` steps."""
+        s, x, w = self.s, self.s.x, self._w
+        if s.k % self.fs.history_every:
+            return
+        hist = self.hist
+        west = self.est.estimate()
+        if self.nav is not None:
+            for name, val in zip(SENSED_HISTORY_FIELDS, (
+                    nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad, nav.v_ne[0],
+                    nav.v_ne[1], nav.true_v_ne[0], nav.true_v_ne[1])):
+                hist[name].append(float(val))
+        n_, e_, h_, _ = truth
+        phi, theta, psi = x[sd.X_PHI], x[sd.X_THETA], x[sd.X_PSI]
+        vb = x[sd.X_U:sd.X_W + 1]
+        c = sd.dcm_body_from_ned(phi, theta, psi)
+        va = vb - c @ np.array([w.w_n, w.w_e, -w.w_up])
+        for name, val in (("t_s", s.t), ("north_m", n_), ("east_m", e_), ("altitude_m", h_),
+                          ("roll_rad", phi), ("pitch_rad", theta), ("yaw_rad", psi),
+                          ("airspeed_mps", float(np.sqrt(va @ va))),
+                          ("brake_left", s.brakes[0]), ("brake_right", s.brakes[1]),
+                          ("delta_a_cmd", da), ("wind_true_north_mps", w.w_n),
+                          ("wind_true_east_mps", w.w_e), ("wind_true_up_mps", w.w_up),
+                          ("wind_est_north_mps", west[0]), ("wind_est_east_mps", west[1]),
+                          ("d_err_m", s.d_err),
+                          ("desired_yaw_rad", float(s.active(np.array([s.t]))[0]))):
+            hist[name].append(float(val))
+
+    def advance(self, truth: tuple) -> None:
+        """Stage 7: one RK4 step of the 6DOF plant; a non-finite state ends the flight."""
+        s = self.s
+        s.x_prev = s.x
+        s.ground_prev = truth[3]
+        s.x = sd.step(s.x, self.u, self.dt, self.p_arr)
+        s.t += self.dt
+        s.k += 1
+        if not np.isfinite(s.x[0]):
+            self._event(s.t, EventKind.ERROR, "plant state became non-finite")
+            s.end = EventKind.ERROR
+
+    # ----------------------------------------------------------------- driving
+    @property
+    def done(self) -> bool:
+        return self.s.end is not None
+
+    def step(self) -> bool:
+        """Advance one step Δt; False once the flight has ended (ground contact, the time
+        limit, or a non-finite plant state)."""
+        s = self.s
+        if s.end is not None:
+            return False
+        if s.k >= self.n_max:
+            s.end = EventKind.TIME_LIMIT
+            return False
+        truth = self.contact()
+        if truth is None:
+            return False
+        nav = self.sense(truth)
+        self.replan(nav)
+        self.reference(nav)
+        da = self.control(nav)
+        self.record(truth, nav, da)
+        self.advance(truth)
+        return s.end is None
+
+    def run(self) -> SimulationResult:
+        """Step to the end; the result."""
+        while self.step():
+            pass
+        return self.result()
+
+    def updates(self, every_steps: int = 50) -> Iterator[FlightUpdate]:
+        """Step the flight, yielding what is new every ``every_steps`` steps and at the
+        end.  Stop iterating to stop the flight between two steps."""
+        i_plan = i_event = i_hist = 0
+        while True:
+            for _ in range(every_steps):
+                if not self.step():
+                    break
+            if self.done:
+                self.result()  # closes the event log (terminal events)
+            n_hist = len(self.hist["t_s"])
+            yield FlightUpdate(
+                t_s=self.s.t, plans=tuple(self.records[i_plan:]),
+                events=tuple(self.events[i_event:]),
+                history={k: np.asarray(v[i_hist:]) for k, v in self.hist.items()},
+                done=self.done)
+            i_plan, i_event, i_hist = len(self.records), len(self.events), n_hist
+            if self.done:
+                return
+
+    def result(self) -> SimulationResult:
+        """The :class:`SimulationResult` of the ended flight (once per flight; later calls
+        return the same object)."""
+        if getattr(self, "_result", None) is not None:
+            return self._result
+        s, fs, g = self.s, self.fs, self.g
+        if s.end is None:
+            raise RuntimeError("the flight has not ended: step() it to the end first")
+        target = self.target
+        timed_out = s.end == EventKind.TIME_LIMIT
+        if s.impact is None:
+            # no ground contact: no impact point, no miss, no landing heading
+            if timed_out:
+                self._event(s.t, EventKind.TIME_LIMIT, f"no ground contact within "
+                            f"{fs.max_time_s:.0f} s; no impact point and no miss")
+            t_imp, n_i, e_i, g_imp = s.t, math.nan, math.nan, math.nan
+            miss = rel = math.nan
+            w_land = (math.nan, math.nan)
+            v_td = (math.nan, math.nan, math.nan)
+        else:
+            t_imp, xi, g_imp = s.impact
+            self._event(t_imp, EventKind.GROUND_CONTACT,
+                        f"terrain {g_imp:.1f} m above target ground")
+            n_i, e_i = float(xi[sd.X_N]), float(xi[sd.X_E])
+            miss = math.hypot(n_i - target[0], e_i - target[1])
+            # judged against the wind met near the ground: the mean true wind over the last
+            # seconds of the flight (a power-law profile is calm only at 0 m)
+            hist = self.hist
+            w_land = landing_wind(hist["t_s"], hist["wind_true_north_mps"],
+                                  hist["wind_true_east_mps"], t_imp,
+                                  (self.w_first.w_n, self.w_first.w_e))
+            rel = landing_heading_rel_wind_deg(float(xi[sd.X_PSI]), w_land)
+            v_td = tuple(float(v) for v in sd.ned_velocity(xi))
+        records = [dataclasses.replace(r, active_from_s=math.nan)
+                   if r.active_from_s > t_imp + 1e-9 else r for r in self.records]
+        self._result = SimulationResult(
+            scenario_name=fs.name, seed=fs.seed, guidance=g.method, profile=g.profile,
+            impact_north_m=n_i, impact_east_m=e_i, miss_distance_m=miss,
+            landing_heading_rel_wind_deg=rel,
+            landed_into_wind=bool(abs(rel) <= INTO_WIND_TOLERANCE_DEG),
+            terrain_strike=bool(g_imp > TERRAIN_STRIKE_HEIGHT_M), flight_time_s=t_imp,
+            plans=tuple(records), events=tuple(self.events),
+            histories={k_: np.asarray(v) for k_, v in self.hist.items()},
+            planner_solve_times_s=tuple(self.solve_times),
+            wall_time_s=time.perf_counter() - self.wall0,
+            timed_out=timed_out, planner_timed_out=s.planner_timed_out,
+            landing_wind_ne=w_land, target_ne=(float(target[0]), float(target[1])),
+            target_ground_elevation_m=float(fs.target_ground_elevation_m),
+            height_datum=fs.height_datum, max_time_s=float(fs.max_time_s),
+            touchdown_vertical_speed_mps=v_td[2],
+            touchdown_horizontal_speed_mps=math.hypot(v_td[0], v_td[1]),
+            flare_start_s=math.nan if s.t_flare is None else s.t_flare)
+        return self._result
 
 
 def simulate(setup) -> SimulationResult:
-    """Fly one closed-loop drop.
+    """Fly one closed-loop drop to the end.
 
     Parameters
     ----------
@@ -316,327 +762,4 @@ def simulate(setup) -> SimulationResult:
     -------
     SimulationResult
     """
-    fs: FlightSetup = setup.flight if hasattr(setup, "flight") else setup
-    wall0 = time.perf_counter()
-    warmup()
-    dt = fs.dt_s
-    g = fs.guidance
-    ss = np.random.SeedSequence(fs.seed)
-    rng_gust, rng_est = (np.random.default_rng(s) for s in ss.spawn(2))
-    wind = WindField.create(fs.mean_wind, fs.gusts, rng=rng_gust)
-    est = make_estimator(fs.estimator, rng_est, airspeed_mps=fs.kinematics.v_ss_mps)
-    # sensors: a third child of the seed (the gust and estimator streams are unchanged)
-    sens = fs.sensors if fs.sensors is not None else SensorConfig()
-    nav = (NavSensors(sens, [np.random.default_rng(c) for c in ss.spawn(1)[0].spawn(3)])
-           if sens.enabled else None)
-    tr, p_arr = _trim(fs.vehicle)
-    v_air_trim = float(tr.airspeed_mps)  # sets the Dryden time scales
-    target = np.asarray(fs.target_ne, dtype=float)
-    hf_args = fs.terrain.kernel_args
-    st0 = fs.state
-    h0 = st0.altitude_m
-    w0 = wind.mean_at(h0)
-    x = initial_state(fs.vehicle, st0.north_m, st0.east_m, h0, st0.heading_rad,
-                      (w0[0], w0[1], 0.0), trimmed=tr)
-    brakes = np.zeros(2)
-    cmd = np.zeros(2)
-    u = np.zeros(sd.N_INPUTS)
-    mpc = _controller(fs.fit, dt, g)
-    mpc.reset()
-
-    events: list[Event] = []
-    records: list[PlanRecord] = []
-    solve_times: list[float] = []
-    hist = {k: [] for k in HISTORY_FIELDS + (SENSED_HISTORY_FIELDS if nav else ())}
-
-    def make_plan(t_now: float, state: GuidanceState, reason: str, previous: Plan | None,
-                  d_err: float = math.nan) -> Plan | None:
-        west = est.estimate()
-        w_plan = (west[0], west[1])
-        if g.method == "baseline":
-            from ..guidance.baseline import plan_baseline
-            p = plan_baseline(state, target, w_plan, fs.kinematics, fs.planner, fs.terrain)
-        else:
-            t_call = time.perf_counter()
-            p = bezier_plan(state, target, w_plan, fs.kinematics, fs.planner, fs.terrain,
-                            previous=previous, quick=reason == "periodic")
-            if p is None:  # a periodic refresh found nothing better: keep flying the plan
-                solve_times.append(time.perf_counter() - t_call)
-                events.append(Event(t_now, "periodic replan", "kept the current plan"))
-                return None
-        solve_times.append(p.solve_time_s)
-        active_from = t_now if reason == "initial" else t_now + g.replan_lead_s
-        records.append(PlanRecord(t_now, reason, p, d_err, active_from_s=active_from))
-        events.append(Event(t_now, "plan", f"{reason}: {p.kind}"
-                            f"{'' if not p.n_curves else f' ({p.n_curves} curves)'}, "
-                            f"{predicted_miss_text(p)}, {p.reason}"))
-        return p
-
-    # --- initial plan at hand-off: the estimator has seen the wind once
-    w_first = wind.sample(0.0, h0, v_air_trim, dt)
-    est.update(0.0, (w_first.w_n, w_first.w_e), dt)
-    psi_nav = float(x[sd.X_PSI])  # the hand-off heading is known (unwrapping reference)
-    if nav is not None or est.uses_navigation:
-        v0 = sd.ned_velocity(x)
-        sol = (nav.update(0.0, st0.north_m, st0.east_m, h0, v0[0], v0[1], psi_nav)
-               if nav is not None else None)
-        if est.uses_navigation:
-            est.observe(0.0, (sol.v_north_mps, sol.v_east_mps) if sol else (v0[0], v0[1]),
-                        unwrap_near(sol.yaw_rad, psi_nav) if sol else psi_nav)
-    first = make_plan(0.0, st0, "initial", None)
-    active = _Active(first, 0.0, dt)
-    pending: _Active | None = None
-    planning_stopped = first.kind == "dubins"
-    if first.kind in ("circle", "dubins"):
-        events.append(Event(0.0, "fallback entry", first.kind))
-    last_replan = 0.0
-    last_retry = 0.0
-    planner_timed_out = bool(first.timed_out)
-
-    w0_est = est.estimate()
-    w_lp = [w0_est[0], w0_est[1]]
-    a_lp = 1.0 - math.exp(-dt / 1.0)
-    ct_lp = [0.0]
-    a_ct = 1.0 - math.exp(-dt / max(g.cross_track_filter_s, 1e-9))
-    t = 0.0
-    k = 0
-    n_max = int(math.ceil(fs.max_time_s / dt))
-    ground_prev = math.nan
-    x_prev = x
-    impact = None
-    d_err = 0.0
-    t_flare = None
-    while k < n_max:
-        n_, e_, h_ = x[sd.X_N], x[sd.X_E], -x[sd.X_D]
-        ground = bilinear_height(*hf_args, n_, e_)
-        if math.isnan(ground):
-            if not events or events[-1].kind != "off grid":
-                events.append(Event(t, "off grid", "left the terrain grid; ground taken as "
-                                    "the target's level"))
-            ground = 0.0
-        if h_ <= ground:
-            # interpolate the contact between the previous and this step
-            a_prev = -x_prev[sd.X_D] - ground_prev if not math.isnan(ground_prev) else 0.0
-            a_now = h_ - ground
-            f = a_prev / (a_prev - a_now) if a_prev > a_now and a_prev > 0 else 1.0
-            xi = x_prev + f * (x - x_prev)
-            impact = (t - (1.0 - f) * dt, xi, ground_prev + f * (ground - ground_prev)
-                      if not math.isnan(ground_prev) else ground)
-            break
-        # 1. wind (the first step's was sampled for the initial plan)
-        if k == 0:
-            w = w_first
-        else:
-            w = wind.sample(t, h_, v_air_trim, dt)
-            est.update(t, (w.w_n, w.w_e), dt)
-        # 1b. navigation: from here the guidance and the MPC read n_, e_, h_, psi and the
-        # ground under (n_, e_) as sensed (the true state when the sensors are off)
-        true_nehg = (n_, e_, h_, ground)
-        if nav is not None or est.uses_navigation:
-            vel = sd.ned_velocity(x)
-            if nav is not None:
-                sol = nav.update(t, n_, e_, h_, vel[0], vel[1], x[sd.X_PSI])
-                n_, e_, h_ = sol.north_m, sol.east_m, sol.altitude_m
-                psi_nav = unwrap_near(sol.yaw_rad, psi_nav)
-                v_nav = (sol.v_north_mps, sol.v_east_mps)
-                ground = bilinear_height(*hf_args, n_, e_)
-                if math.isnan(ground):
-                    ground = 0.0
-            else:
-                psi_nav = x[sd.X_PSI]
-                v_nav = (vel[0], vel[1])
-            if est.uses_navigation:
-                est.observe(t, v_nav, psi_nav)
-        else:
-            psi_nav = x[sd.X_PSI]
-        # 2. guidance
-        if pending is not None and t >= pending.t0 - 1e-9:
-            active, pending = pending, None
-            mpc.reset()
-        d_err = active.d_err(t, n_, e_, h_)
-        psi = psi_nav
-        phi, theta = x[sd.X_PHI], x[sd.X_THETA]
-        r_yaw = (x[sd.X_Q] * math.sin(phi) + x[sd.X_R] * math.cos(phi)) / math.cos(theta)
-        if (planning_stopped and g.dubins_refresh and pending is None
-                and active.plan.kind == "dubins" and t - last_replan >= g.replan_period_s
-                and h_ - ground > g.replan_min_altitude_m):
-            # the Dubins path re-solved from the predicted state with the newest estimate
-            lead = g.replan_lead_s
-            west = est.estimate()
-            kin = fs.kinematics
-            pred = GuidanceState(
-                n_ + lead * (west[0] + kin.v_ss_mps * math.cos(psi)),
-                e_ + lead * (west[1] + kin.v_ss_mps * math.sin(psi)),
-                max(h_ - lead * kin.v_z_mps, 0.1), _wrap(psi))
-            t_call = time.perf_counter()
-            # a best-effort approach (reach_rule "fap") keeps its final-heading rule
-            rule = active.plan.extras.get("best_effort")
-            newp = (into_wind_fallback if rule == "into_wind" else dubins_fallback)(
-                pred, target, (west[0], west[1]), kin, fs.planner, fs.terrain)
-            newp = dataclasses.replace(
-                newp, solve_time_s=time.perf_counter() - t_call, reason="Dubins refresh",
-                extras={**newp.extras, "best_effort": rule} if rule else newp.extras)
-            solve_times.append(newp.solve_time_s)
-            records.append(PlanRecord(t, "dubins refresh", newp, d_err,
-                                      active_from_s=t + lead))
-            events.append(Event(t, "plan", f"dubins refresh: {predicted_miss_text(newp)}"))
-            pending = _Active(newp, t + lead, dt)
-            last_replan = t
-        if not planning_stopped and pending is None and h_ - ground > g.replan_min_altitude_m:
-            reason = None
-            kind = active.plan.kind
-            if g.method == "baseline":
-                if t - last_replan >= g.baseline_period_s:
-                    reason = "periodic"
-            elif kind == "circle":
-                if t - last_retry >= g.circle_retry_s:
-                    reason = "circle retry"
-                    last_retry = t
-            else:
-                d_max = (h_ / h0) * g.d_tol_m + g.d_0_m
-                if d_err > d_max and t - last_replan >= g.min_replan_interval_s:
-                    reason = "tracking error"
-                elif (g.replan_period_s > 0.0 and kind in ("bezier", "drift")
-                      and t - last_replan >= g.replan_period_s
-                      and t + g.replan_lead_s < active.fap_time - 1.0):
-                    reason = "periodic"
-            if reason is not None:
-                lead = g.replan_lead_s
-                # state predicted ``lead`` ahead with the kinematic model (Eq. 6)
-                west = est.estimate()
-                hp = psi + r_yaw * lead
-                kin = fs.kinematics
-                pred = GuidanceState(
-                    n_ + lead * (west[0] + kin.v_ss_mps * math.cos(psi)),
-                    e_ + lead * (west[1] + kin.v_ss_mps * math.sin(psi)),
-                    max(h_ - lead * (kin.v_z_mps + kin.k_yr_m_per_rad * abs(r_yaw)), 0.1),
-                    _wrap(hp))
-                prev = active.plan if active.plan.kind in ("bezier", "drift") else None
-                newp = make_plan(t, pred, reason, prev, d_err)
-                last_replan = t
-                if newp is None:
-                    pass
-                elif reason == "circle retry" and newp.kind == "circle":
-                    records.pop()  # a failed retry keeps the circle: logged, not flown
-                    events[-1] = Event(t, "circle retry", "no Bézier path yet")
-                elif (g.keep_bezier and kind == "bezier" and newp.kind != "bezier"):
-                    # Sec. II.D: "if a previous valid path exists, it may be kept"
-                    records.pop()
-                    events[-1] = Event(t, "kept plan", f"{reason}: replan gave {newp.kind}; "
-                                       "the Bézier plan being flown is kept")
-                else:
-                    planner_timed_out = planner_timed_out or bool(newp.timed_out)
-                    if kind == "circle" and newp.kind == "bezier":
-                        events.append(Event(t, "fallback exit", "Bézier path found"))
-                    elif newp.kind in ("circle", "dubins") and kind != newp.kind:
-                        events.append(Event(t, "fallback entry", newp.kind))
-                    if newp.kind == "dubins":
-                        planning_stopped = True
-                    if newp.kind == "circle":
-                        last_retry = t
-                    pending = _Active(newp, t + lead, dt)
-        # 3. MPC and actuators
-        if g.cross_track_lookahead_m > 0.0:
-            ct, vg = active.cross_track(t, n_, e_)
-            look = max(g.cross_track_lookahead_m, g.cross_track_lookahead_s * vg)
-            corr = -math.atan(ct / look)
-            corr = max(-g.cross_track_max_rad, min(g.cross_track_max_rad, corr))
-            # low-passed: each new plan starts at a *predicted* position, so the error
-            # jumps by a metre or two at every switch; unfiltered, those steps ring the
-            # roll-yaw mode at the replanning rate
-            ct_lp[0] += a_ct * (corr - ct_lp[0])
-            active.corr = ct_lp[0]
-        if g.crab_compensation:
-            # a 1 s low-pass of the estimate: the estimator's noise is white from step to
-            # step, and the crab should follow the wind, not the noise
-            west = est.estimate()
-            w_lp[0] += a_lp * (west[0] - w_lp[0])
-            w_lp[1] += a_lp * (west[1] - w_lp[1])
-            active.wind_now = (w_lp[0], w_lp[1])
-            active.v_air = fs.kinematics.v_ss_mps
-        da = mpc.command(t, psi, r_yaw, active)
-        cmd[0] = -da if da < 0.0 else 0.0
-        cmd[1] = da if da > 0.0 else 0.0
-        if g.flare_height_m > 0.0 and (t_flare is not None or h_ - ground <= g.flare_height_m):
-            if t_flare is None:
-                t_flare = t
-                events.append(Event(t, "flare", f"{h_ - ground:.1f} m above the ground "
-                                    f"(sensed): both brakes +{g.flare_brake:g}"))
-            cmd[0] = min(1.0, cmd[0] + g.flare_brake)
-            cmd[1] = min(1.0, cmd[1] + g.flare_brake)
-        brakes = sd.actuator_step(brakes, cmd, dt, sd.ACTUATOR_RATE_MAX)
-        u[sd.U_DS] = 0.5 * (brakes[0] + brakes[1])
-        u[sd.U_DA] = brakes[1] - brakes[0]
-        u[sd.U_WN] = w.w_n
-        u[sd.U_WE] = w.w_e
-        u[sd.U_WD] = -w.w_up
-        if k % fs.history_every == 0:
-            west = est.estimate()
-            if nav is not None:
-                for name, val in zip(SENSED_HISTORY_FIELDS, (
-                        n_, e_, h_, psi, v_nav[0], v_nav[1], vel[0], vel[1])):
-                    hist[name].append(float(val))
-            n_, e_, h_, ground = true_nehg
-            psi = x[sd.X_PSI]
-            vb = x[sd.X_U:sd.X_W + 1]
-            c = sd.dcm_body_from_ned(phi, theta, psi)
-            va = vb - c @ np.array([w.w_n, w.w_e, -w.w_up])
-            for name, val in (("t_s", t), ("north_m", n_), ("east_m", e_), ("altitude_m", h_),
-                              ("roll_rad", phi), ("pitch_rad", theta), ("yaw_rad", psi),
-                              ("airspeed_mps", float(np.sqrt(va @ va))),
-                              ("brake_left", brakes[0]), ("brake_right", brakes[1]),
-                              ("delta_a_cmd", da), ("wind_true_north_mps", w.w_n),
-                              ("wind_true_east_mps", w.w_e), ("wind_true_up_mps", w.w_up),
-                              ("wind_est_north_mps", west[0]), ("wind_est_east_mps", west[1]),
-                              ("d_err_m", d_err),
-                              ("desired_yaw_rad", float(active(np.array([t]))[0]))):
-                hist[name].append(float(val))
-        # 4. plant
-        x_prev = x
-        ground_prev = true_nehg[3]
-        x = sd.step(x, u, dt, p_arr)
-        t += dt
-        k += 1
-        if not np.isfinite(x[0]):
-            events.append(Event(t, "error", "plant state became non-finite"))
-            break
-
-    timed_out = impact is None and not (events and events[-1].kind == "error")
-    if impact is None:
-        # no ground contact: no impact point, no miss, no landing heading
-        if timed_out:
-            events.append(Event(t, "time limit", f"no ground contact within "
-                                f"{fs.max_time_s:.0f} s; no impact point and no miss"))
-        t_imp, n_i, e_i, g_imp = t, math.nan, math.nan, math.nan
-        miss = rel = math.nan
-        w_land = (math.nan, math.nan)
-        v_td = (math.nan, math.nan, math.nan)
-    else:
-        t_imp, xi, g_imp = impact
-        events.append(Event(t_imp, "ground contact",
-                            f"terrain {g_imp:.1f} m above target ground"))
-        n_i, e_i = float(xi[sd.X_N]), float(xi[sd.X_E])
-        miss = math.hypot(n_i - target[0], e_i - target[1])
-        # judged against the wind met near the ground: the mean true wind over the last
-        # seconds of the flight (a power-law profile is calm only at 0 m)
-        w_land = landing_wind(hist["t_s"], hist["wind_true_north_mps"],
-                              hist["wind_true_east_mps"], t_imp, (w_first.w_n, w_first.w_e))
-        rel = landing_heading_rel_wind_deg(float(xi[sd.X_PSI]), w_land)
-        v_td = tuple(float(v) for v in sd.ned_velocity(xi))
-    records = [dataclasses.replace(r, active_from_s=math.nan)
-               if r.active_from_s > t_imp + 1e-9 else r for r in records]
-    return SimulationResult(
-        scenario_name=fs.name, seed=fs.seed, guidance=g.method,
-        impact_north_m=n_i, impact_east_m=e_i, miss_distance_m=miss,
-        landing_heading_rel_wind_deg=rel, landed_into_wind=bool(abs(rel) <= 45.0),
-        terrain_strike=bool(g_imp > TERRAIN_STRIKE_HEIGHT_M), flight_time_s=t_imp,
-        plans=tuple(records), events=tuple(events),
-        histories={k_: np.asarray(v) for k_, v in hist.items()},
-        planner_solve_times_s=tuple(solve_times), wall_time_s=time.perf_counter() - wall0,
-        timed_out=timed_out, planner_timed_out=planner_timed_out,
-        landing_wind_ne=w_land, target_ne=(float(target[0]), float(target[1])),
-        target_ground_elevation_m=float(fs.target_ground_elevation_m),
-        height_datum=fs.height_datum, max_time_s=float(fs.max_time_s),
-        touchdown_vertical_speed_mps=v_td[2],
-        touchdown_horizontal_speed_mps=math.hypot(v_td[0], v_td[1]),
-        flare_start_s=math.nan if t_flare is None else t_flare)
+    return Flight(setup).run()

@@ -5,10 +5,15 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
 from ..guidance.plan import Plan
+
+INTO_WIND_TOLERANCE_DEG = 45.0
+"""A landing is "into the wind" when the heading is within this of the into-wind heading
+(``landing_heading_rel_wind_deg``), degrees."""
 
 LANDING_WIND_WINDOW_S = 5.0
 """The landing heading is judged against the mean true wind over this last part of the
@@ -95,13 +100,47 @@ def landing_heading_rel_wind_deg(yaw_rad: float, wind_ne) -> float:
     return math.degrees(d) + 0.0
 
 
+class ReplanReason(StrEnum):
+    """Why a plan was made (``PlanRecord.reason``; equal to the plain strings)."""
+
+    INITIAL = "initial"
+    """At hand-off."""
+    TRACKING_ERROR = "tracking error"
+    """Eq. 14: d_err above d_max."""
+    PERIODIC = "periodic"
+    """The periodic refresh of a Bézier plan, or the baseline's re-plan period."""
+    CIRCLE_RETRY = "circle retry"
+    """A Bézier retry while circling that found a path."""
+    DUBINS_REFRESH = "dubins refresh"
+    """The Dubins fallback re-solved from the predicted state."""
+
+
+class EventKind(StrEnum):
+    """Kinds of the event log (``Event.kind``; equal to the plain strings)."""
+
+    PLAN = "plan"
+    FALLBACK_ENTRY = "fallback entry"
+    FALLBACK_EXIT = "fallback exit"
+    CIRCLE_RETRY = "circle retry"
+    """A retry while circling that found no Bézier path (the circle is kept)."""
+    KEPT_PLAN = "kept plan"
+    """A tracking-error replan gave a fallback; the Bézier plan was kept (keep_bezier)."""
+    PERIODIC_REPLAN = "periodic replan"
+    """A periodic refresh that kept the plan being flown."""
+    OFF_GRID = "off grid"
+    FLARE = "flare"
+    TIME_LIMIT = "time limit"
+    GROUND_CONTACT = "ground contact"
+    ERROR = "error"
+
+
 @dataclass(frozen=True)
 class Event:
     """One entry of the event log: time (s), kind and a human-readable detail.
 
-    Kinds: "plan", "fallback entry", "fallback exit", "circle retry" (a retry that found
-    no Bézier path), "kept plan", "periodic replan" (a refresh that kept the plan),
-    "off grid", "time limit", "ground contact", "error", "flare" (the flare began).
+    Kinds: :class:`EventKind` ("plan", "fallback entry", "fallback exit", "circle retry"
+    (a retry that found no Bézier path), "kept plan", "periodic replan" (a refresh that
+    kept the plan), "off grid", "time limit", "ground contact", "error", "flare").
     """
 
     t_s: float
@@ -109,7 +148,7 @@ class Event:
     detail: str = ""
 
     def to_json(self) -> dict:
-        return {"t_s": _r(self.t_s), "kind": self.kind, "detail": self.detail}
+        return {"t_s": _r(self.t_s), "kind": str(self.kind), "detail": self.detail}
 
 
 @dataclass(frozen=True)
@@ -121,11 +160,11 @@ class PlanRecord:
     t_s : float
         When the plan was made, s from hand-off.
     reason : str
-        Why: "initial" (at hand-off), "tracking error" (Eq. 14 trigger), "periodic"
-        (the periodic refresh of a Bézier plan, or the baseline's re-plan period),
-        "circle retry" (a Bézier retry while circling that found a path), "dubins refresh"
-        (the Dubins fallback re-solved).  Fallback entries and exits are *events*, not
-        reasons.
+        Why (:class:`ReplanReason`): "initial" (at hand-off), "tracking error" (Eq. 14
+        trigger), "periodic" (the periodic refresh of a Bézier plan, or the baseline's
+        re-plan period), "circle retry" (a Bézier retry while circling that found a
+        path), "dubins refresh" (the Dubins fallback re-solved).  Fallback entries and
+        exits are *events*, not reasons.
     plan : Plan
     d_err_m : float
         Tracking error (Eq. 13) when the plan was made, m (NaN for the initial plan).
@@ -145,7 +184,7 @@ class PlanRecord:
         doc = no_negative_zero(self.plan.to_json())
         if not with_path:
             doc.pop("path")
-        return {"t_s": _r(self.t_s), "reason": self.reason, "d_err_m": _r(self.d_err_m),
+        return {"t_s": _r(self.t_s), "reason": str(self.reason), "d_err_m": _r(self.d_err_m),
                 "active_from_s": _r(self.active_from_s), "plan": doc}
 
 
@@ -215,6 +254,8 @@ class SimulationResult:
         Horizontal ground speed at ground contact, m/s; NaN when timed out.
     flare_start_s : float
         When the flare began, s; NaN when there was none.
+    profile : str
+        The guidance profile flown ("foilpath" or "paper"; ``sim.settings``).
     """
 
     scenario_name: str
@@ -242,6 +283,7 @@ class SimulationResult:
     touchdown_vertical_speed_mps: float = math.nan
     touchdown_horizontal_speed_mps: float = math.nan
     flare_start_s: float = math.nan
+    profile: str = "foilpath"
 
     @property
     def fallback_plans(self) -> int:
@@ -311,6 +353,7 @@ class SimulationResult:
         wl = self.landing_wind_ne
         doc = {
             "scenario": self.scenario_name, "seed": self.seed, "guidance": self.guidance,
+            "profile": self.profile,
             "impact": ({"north_m": _r(self.impact_north_m), "east_m": _r(self.impact_east_m)}
                        if landed else None),
             "miss_distance_m": _r(self.miss_distance_m),

@@ -69,7 +69,6 @@ figure); ``actuator_step`` is the pure update and ``brake_mix`` maps (δ_l, δ_r
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -133,23 +132,6 @@ ACTUATOR_RATE_MAX = 1.5
 """Default brake slew-rate limit, 1/s (full travel 0→1 in 1/1.5 s)."""
 
 _V_MIN = 1e-6  # m/s: below this airspeed the aerodynamic loads are set to zero
-
-
-@dataclass(frozen=True)
-class ActuatorLimits:
-    """Brake actuator limits.
-
-    Attributes
-    ----------
-    rate_max_per_s : float
-        Largest change of one brake deflection per second, 1/s.
-    """
-
-    rate_max_per_s: float = ACTUATOR_RATE_MAX
-
-    def __post_init__(self) -> None:
-        if not (self.rate_max_per_s > 0.0 and math.isfinite(self.rate_max_per_s)):
-            raise ValueError(f"rate_max_per_s must be positive, got {self.rate_max_per_s!r}")
 
 
 # --- small helpers -----------------------------------------------------------------
@@ -405,7 +387,7 @@ def brake_mix(delta_l, delta_r):
 
 
 @njit(cache=True)
-def simulate(x0, inputs, dt, p):
+def integrate(x0, inputs, dt, p):
     """Open-loop flight with a given input sequence (compiled loop of ``step``).
 
     Parameters

@@ -1,0 +1,134 @@
+"""The reference the inner loop tracks: the plan being flown, on the simulation time base.
+
+:class:`ActivePlan` turns a :class:`~foilpath.guidance.plan.Plan` into what the MPC
+(Eqs. 16-20) needs: the desired yaw over the horizon (the plan's yaw, or with crab
+compensation the yaw that holds the plan's ground course in the current wind estimate),
+plus a cross-track correction, and the tracking error d_err of Eq. 13.
+:func:`predict_state` is the one prediction of the state ``lead`` seconds ahead that
+every replan starts from (Sec. II.D: planning latency).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.mpc import DesiredYaw
+from ..geometry.angles import wrap_angle
+from ..guidance.fallback import wind_triangle
+from ..guidance.kinematics import step_exact
+from ..guidance.plan import GuidanceState, Plan, PlanKind
+from ..guidance.planner import N_FINAL_APPROACH
+from ..vehicle.parameters import KinematicParams
+
+
+class ActivePlan:
+    """The plan being flown, from time ``t0`` (s from hand-off) on.
+
+    Attributes
+    ----------
+    plan : Plan
+    t0 : float
+        When the plan took over, s.
+    corr : float
+        Cross-track correction added to the desired course or yaw, rad (set by the loop).
+    wind_now : tuple or None
+        Wind estimate (w_n, w_e) the crab compensation uses, m/s; None: no crab.
+    v_air : float
+        Airspeed of the wind triangle, m/s.
+    cross_limit : float
+        Crosswind clip of the wind triangle, fraction of ``v_air``.
+    fap_time : float
+        When the final approach begins (Bézier plans: the FAP sample; others: the end), s.
+    """
+
+    __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
+                 "wind_now", "v_air", "cross_limit")
+
+    def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95):
+        self.plan = plan
+        self.t0 = t0
+        p = plan.path
+        self.desired = DesiredYaw.from_samples(np.asarray(p.t_s) + t0, p.heading_rad, dt)
+        self.t = np.asarray(p.t_s) + t0
+        self.n = np.asarray(p.north_m)
+        self.e = np.asarray(p.east_m)
+        self.h = np.asarray(p.altitude_m)
+        if self.t.size >= 2 and self.t[-1] > self.t[0]:
+            tt = self.t + 1e-9 * np.arange(self.t.size)  # strictly increasing for gradient
+            self.vn = np.gradient(self.n, tt)
+            self.ve = np.gradient(self.e, tt)
+        else:
+            self.vn = self.ve = np.zeros_like(self.n)
+        self.corr = 0.0
+        self.wind_now = None
+        self.v_air = 0.0
+        self.cross_limit = cross_limit
+        if plan.kind == PlanKind.BEZIER and self.t.size > N_FINAL_APPROACH:
+            self.fap_time = float(self.t[-N_FINAL_APPROACH])
+        else:
+            self.fap_time = float(self.t[-1])
+
+    @property
+    def kind(self) -> str:
+        return self.plan.kind
+
+    def cross_track(self, t: float, n: float, e: float) -> tuple[float, float]:
+        """Signed distance to the right of the desired ground track at time t (m) and
+        the planned ground speed there (m/s)."""
+        pn = np.interp(t, self.t, self.n)
+        pe = np.interp(t, self.t, self.e)
+        vn = np.interp(t, self.t, self.vn)
+        ve = np.interp(t, self.t, self.ve)
+        vm = math.hypot(vn, ve)
+        if vm < 1e-6:
+            return 0.0, 0.0
+        return ((n - pn) * (-ve) + (e - pe) * vn) / vm, vm
+
+    def __call__(self, ts):
+        """Desired yaw over the MPC horizon (rad, unwrapped like the plan's).
+
+        Without crab compensation: the plan's yaw plus the cross-track correction.  With
+        it (``wind_now`` set): the yaw that holds the plan's ground course, turned by the
+        cross-track correction, in the *current* wind estimate (wind triangle, Fig. 4),
+        so a wind that changed since planning does not push the parafoil off its track.
+        """
+        base = self.desired.at(ts)
+        if self.wind_now is None:
+            return base + self.corr
+        vn = np.interp(ts, self.t, self.vn)
+        ve = np.interp(ts, self.t, self.ve)
+        course = np.arctan2(ve, vn) + self.corr
+        v = self.v_air
+        # of the two wind-triangle roots (both flyable on a downwind course when the wind
+        # is above the airspeed) the one nearer the plan's yaw: facing into the wind and
+        # drifting backwards is not the same as running downwind on the same course
+        hdg, vg = wind_triangle(course, self.wind_now, v, near_heading=base,
+                                cross_limit=self.cross_limit)
+        high = math.hypot(*self.wind_now) > v
+        ok = (np.hypot(vn, ve) > 1e-3) & np.isfinite(vg) & (high | (vg > 0.05 * v))
+        return np.where(ok, base + wrap_angle(hdg - base), base + self.corr)
+
+    def d_err(self, t: float, n: float, e: float, h: float) -> float:
+        """Eq. 13: distance from the desired position at time t, m."""
+        dn = n - np.interp(t, self.t, self.n)
+        de = e - np.interp(t, self.t, self.e)
+        dh = h - np.interp(t, self.t, self.h)
+        return math.sqrt(dn * dn + de * de + dh * dh)
+
+
+def predict_state(north_m: float, east_m: float, altitude_m: float, heading_rad: float,
+                  yaw_rate_rad_s: float, wind_ne, kin: KinematicParams,
+                  lead_s: float) -> GuidanceState:
+    """The state ``lead_s`` ahead, from which a replan starts (Sec. II.D).
+
+    The planner's kinematic model (Eqs. 6-7) solved exactly over the lead
+    (:func:`foilpath.guidance.kinematics.step_exact`): an arc at the current yaw rate in
+    the current wind estimate, with the turn's extra sink k_yr |ψ̇|.  The altitude is
+    kept above 0.1 m.
+    """
+    x = step_exact((north_m, east_m, altitude_m, heading_rad),
+                   (yaw_rate_rad_s, float(wind_ne[0]), float(wind_ne[1]), 0.0), lead_s, kin)
+    return GuidanceState(float(x[0]), float(x[1]), max(float(x[2]), 0.1),
+                         float(wrap_angle(x[3])))

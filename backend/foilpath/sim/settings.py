@@ -1,0 +1,254 @@
+"""Closed-loop guidance settings, in the groups the loop uses, and the named profiles.
+
+:class:`GuidanceSettings` holds four groups: :class:`ReplanSettings` (when and how a new
+plan is made, Fowler & Rogers Eqs. 13-14, Sec. II.D), :class:`TrackingSettings` (the
+reference the MPC tracks: cross-track correction and crab compensation), :class:`MPCSettings`
+(Table 1's H_p and t_pre) and :class:`FlareSettings`.  The scenario file keeps one flat
+``guidance`` block (docs/contracts.md); :meth:`GuidanceSettings.from_flat` and
+:meth:`GuidanceSettings.flat` map between the two, and a test keeps the flat names, the
+scenario's ``GuidanceSpec`` and these dataclasses in agreement.
+
+Profiles (:func:`profile_defaults`) are named sets of defaults for these settings and for
+:class:`~foilpath.guidance.plan.PlannerConfig`:
+
+``"foilpath"`` (default)
+    Foilpath's loop: periodic replanning every second, crab compensation, cross-track
+    correction, the Dubins refresh, the drop-zone guesses after the paper's tiers, the
+    FAP-aware reach rule and the drift approach in wind above the airspeed.
+``"paper"``
+    Only what Sec. II-III describe: replanning on Eq. 14 alone, from the state predicted
+    1 s ahead (the 1 s planning latency is the only spacing between replans); pure yaw
+    tracking of the plan (no crab, no cross-track correction); the paper's tiers
+    (Sec. II.F) and Eq. 12's sign to choose the circle (retried every ``circle_retry_s``)
+    or the Dubins path, which ends planning; Sec. II.E in high wind.  The optimiser's
+    numerics (grouped yaw-rate constraints, the dense yaw-rate check of accepted plans,
+    NLopt's COBYLA) are the same in both: they change how the same constraints are
+    solved, not the algorithm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+PROFILES = ("foilpath", "paper")
+"""The guidance profiles, the default first."""
+
+METHODS = ("bezier", "baseline")
+
+
+@dataclass(frozen=True)
+class ReplanSettings:
+    """When a new plan is made (Fowler & Rogers Sec. II.D, Eqs. 13-14).
+
+    Attributes
+    ----------
+    d_tol_m, d_0_m : float
+        Replanning threshold d_max = (z/z0) d_tol + d_0, m (Eq. 14; 150 ft, 50 ft).
+    replan_lead_s : float
+        Replan from the state predicted this far ahead; the new plan takes over then, s.
+    circle_retry_s : float
+        Bézier retry period while circling, s.
+    min_replan_interval_s : float
+        Shortest time between two tracking-error replans, s.
+    replan_min_altitude_m : float
+        No replanning below this height above the ground under the vehicle, m.
+    replan_period_s : float
+        Besides the Eq. 14 trigger, replan every this many seconds while a Bézier (or
+        drift) plan is flown and its final approach has not begun; such a periodic plan
+        replaces the current one only when it is a Bézier plan (Sec. II.D: "a previous
+        valid path may be kept").  0 switches periodic replanning off, s.
+    periodic_stop_before_fap_s : float
+        No periodic replan whose plan would take over later than this before the final
+        approach begins, s.
+    keep_bezier : bool
+        When a tracking-error replan finds no Bézier path, keep flying the Bézier plan
+        instead of switching to the fallback (Sec. II.D allows either).
+    dubins_refresh : bool
+        Once on the Dubins fallback, re-solve it every ``replan_period_s`` from the
+        predicted state with the newest wind estimate (the paper stops planning).
+    """
+
+    d_tol_m: float = 150 * 0.3048
+    d_0_m: float = 50 * 0.3048
+    replan_lead_s: float = 1.0
+    circle_retry_s: float = 5.0
+    min_replan_interval_s: float = 2.0
+    replan_min_altitude_m: float = 10.0
+    replan_period_s: float = 1.0
+    periodic_stop_before_fap_s: float = 1.0
+    keep_bezier: bool = False
+    dubins_refresh: bool = True
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """The reference the MPC tracks (docs/architecture.md, "closed loop").
+
+    Attributes
+    ----------
+    cross_track_lookahead_m : float
+        Cross-track correction added to the desired yaw, Δψ = −atan(e_ct / L), with L at
+        least this look-ahead distance, m; 0 switches it off (the paper's pure yaw
+        tracking, where only replanning corrects position errors).
+    cross_track_lookahead_s : float
+        The look-ahead also grows with the planned ground speed: L = max(L_min, V_g T),
+        T this time, s (a fixed short L at high ground speed closes the position loop at
+        about the vehicle's roll-yaw frequency and makes it ring).
+    cross_track_filter_s : float
+        Time constant of the first-order low-pass on the correction, s.
+    cross_track_max_rad : float
+        Largest correction, rad.
+    crab_compensation : bool
+        Track the plan's ground course with the yaw the current wind estimate asks for,
+        instead of the plan's yaw (computed with the wind at planning time).
+    crab_filter_s : float
+        Time constant of the first-order low-pass on the wind estimate the crab uses, s
+        (the estimator's noise is white from step to step; the crab should follow the
+        wind, not the noise).
+    crab_cross_limit : float
+        The crab holds a course only while the cross-course wind is below this fraction
+        of the airspeed (beyond it the plan's yaw is flown).
+    """
+
+    cross_track_lookahead_m: float = 5.0
+    cross_track_lookahead_s: float = 2.0
+    cross_track_filter_s: float = 0.5
+    cross_track_max_rad: float = 0.5
+    crab_compensation: bool = True
+    crab_filter_s: float = 1.0
+    crab_cross_limit: float = 0.95
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """Inner loop (Sec. III, Table 1).  Flat names ``mpc_horizon_s``, ``mpc_preturn_s``.
+
+    Attributes
+    ----------
+    horizon_s : float
+        Prediction horizon H_p, s (2.5 s).
+    preturn_s : float
+        Preturn t_pre: the desired yaw is read this far ahead, s (1.4 s).
+    """
+
+    horizon_s: float = 2.5
+    preturn_s: float = 1.4
+
+
+@dataclass(frozen=True)
+class FlareSettings:
+    """Flare (docs/sensing.md).  Flat names ``flare_height_m``, ``flare_brake``.
+
+    Attributes
+    ----------
+    height_m : float
+        From the first step the sensed height above the ground under the sensed position
+        is at or below this, both brakes are pulled by ``brake`` on top of the MPC's
+        asymmetric command, to the ground (latched), m; 0 switches it off (the paper).
+    brake : float
+        Symmetric brake deflection added by the flare, in (0, 1].
+    """
+
+    height_m: float = 0.0
+    brake: float = 1.0
+
+
+_GROUPS = (("replanning", "", ReplanSettings), ("tracking", "", TrackingSettings),
+           ("mpc", "mpc_", MPCSettings), ("flare", "flare_", FlareSettings))
+"""(attribute, flat-name prefix, dataclass) of every group."""
+
+
+@dataclass(frozen=True)
+class GuidanceSettings:
+    """Closed-loop guidance settings (Fowler & Rogers Eqs. 13-14, Table 1), by group.
+
+    Attributes
+    ----------
+    method : {"bezier", "baseline"}
+        Guidance law: the Bézier planner, or the baseline spiral for comparison.
+    profile : {"foilpath", "paper"}
+        The profile these settings were built from (:func:`profile_defaults`); recorded
+        in the result.
+    baseline_period_s : float
+        Re-plan period of the baseline guidance, s.
+    replanning : ReplanSettings
+    tracking : TrackingSettings
+    mpc : MPCSettings
+    flare : FlareSettings
+    """
+
+    method: str = "bezier"
+    profile: str = "foilpath"
+    baseline_period_s: float = 5.0
+    replanning: ReplanSettings = field(default_factory=ReplanSettings)
+    tracking: TrackingSettings = field(default_factory=TrackingSettings)
+    mpc: MPCSettings = field(default_factory=MPCSettings)
+    flare: FlareSettings = field(default_factory=FlareSettings)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.profile not in PROFILES:
+            raise ValueError(f"profile must be one of {PROFILES}, got {self.profile!r}")
+
+    @classmethod
+    def flat_names(cls) -> tuple:
+        """Every flat setting name (the scenario's ``guidance`` block)."""
+        top = ("method", "profile", "baseline_period_s")
+        return top + tuple(prefix + f.name for _, prefix, dc in _GROUPS
+                           for f in dataclasses.fields(dc))
+
+    @classmethod
+    def from_flat(cls, **kw) -> GuidanceSettings:
+        """Settings from flat names (``d_tol_m=…, mpc_preturn_s=…``); unknown names raise
+        ``TypeError`` naming them; names left out take the defaults."""
+        unknown = set(kw) - set(cls.flat_names())
+        if unknown:
+            raise TypeError(f"unknown guidance settings: {sorted(unknown)}")
+        groups = {}
+        for attr, prefix, dc in _GROUPS:
+            sub = {f.name: kw[prefix + f.name] for f in dataclasses.fields(dc)
+                   if prefix + f.name in kw}
+            groups[attr] = dc(**sub)
+        top = {k: kw[k] for k in ("method", "profile", "baseline_period_s") if k in kw}
+        return cls(**top, **groups)
+
+    def flat(self) -> dict:
+        """Flat-name dict of every setting (inverse of :meth:`from_flat`)."""
+        out = {"method": self.method, "profile": self.profile,
+               "baseline_period_s": self.baseline_period_s}
+        for attr, prefix, _ in _GROUPS:
+            for k, v in dataclasses.asdict(getattr(self, attr)).items():
+                out[prefix + k] = v
+        return out
+
+    def replace(self, **kw) -> GuidanceSettings:
+        """A copy with flat-named settings changed (``g.replace(replan_period_s=0)``)."""
+        return GuidanceSettings.from_flat(**{**self.flat(), **kw})
+
+
+def profile_defaults(profile: str) -> tuple[dict, dict]:
+    """Defaults of a guidance profile (module docstring).
+
+    Parameters
+    ----------
+    profile : {"foilpath", "paper"}
+
+    Returns
+    -------
+    guidance : dict
+        Flat :class:`GuidanceSettings` names that differ from the dataclass defaults.
+    planner : dict
+        :class:`~foilpath.guidance.plan.PlannerConfig` fields that differ from its defaults.
+    """
+    if profile == "foilpath":
+        return {"profile": "foilpath"}, {}
+    if profile == "paper":
+        return ({"profile": "paper", "replan_period_s": 0.0, "min_replan_interval_s": 1.0,
+                 "keep_bezier": False, "dubins_refresh": False,
+                 "cross_track_lookahead_m": 0.0, "crab_compensation": False,
+                 "flare_height_m": 0.0},
+                {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
+                 "fap_aware_fallback": False})
+    raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
