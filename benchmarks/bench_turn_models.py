@@ -54,6 +54,7 @@ from foilpath.campaign.summary import cep
 from foilpath.guidance import cost as K
 from foilpath.guidance import planner as P
 from foilpath.guidance.plan import PlannerConfig
+from foilpath.io.files import write_json_atomic
 from foilpath.scenario import build, load_scenario, reference_kinematics
 from foilpath.sim.closed_loop import simulate
 from foilpath.vehicle.reference import (
@@ -79,12 +80,21 @@ class OptionSimulate:
     and planner switch (the plant and everything else unchanged)."""
 
     option: str
+    preturn_s: float | None = None
 
     def flight(self, setup):
         fit, polar = OPTIONS[self.option]
         fs = setup.flight
-        return dataclasses.replace(
+        fs = dataclasses.replace(
             fs, fit=fit, planner=dataclasses.replace(fs.planner, turn_dependent_speed=polar))
+        if self.preturn_s is None:
+            return fs
+        g = fs.guidance
+        if hasattr(g, "mpc_preturn_s"):
+            g = dataclasses.replace(g, mpc_preturn_s=self.preturn_s)
+        else:  # the MPC settings grouped in g.mpc
+            g = dataclasses.replace(g, mpc=dataclasses.replace(g.mpc, preturn_s=self.preturn_s))
+        return dataclasses.replace(fs, guidance=g)
 
     def __call__(self, setup):
         return simulate(self.flight(setup))
@@ -179,7 +189,7 @@ def kernel() -> None:
               f"({len(kern)} plans), Bézier {bez}/300, native = wrapper {same}/300")
 
 
-def campaigns(options, runs: int, workers: int, seeds) -> None:
+def campaigns(options, runs: int, workers: int, seeds, preturn_s=None, save=None) -> None:
     base = load_campaign("paper-flat")
     table = {}
     ex = LocalExecutor(workers)
@@ -187,10 +197,13 @@ def campaigns(options, runs: int, workers: int, seeds) -> None:
         for seed in seeds:
             c = base.with_overrides(runs=runs, seed=seed)
             t0 = time.perf_counter()
-            res = run_campaign(c, ex, simulate=OptionSimulate(opt))
+            res = run_campaign(c, ex, simulate=OptionSimulate(opt, preturn_s))
             miss = [r.miss_m for r in res.records if math.isfinite(r.miss_m)]
             into = np.mean([r.landed_into_wind for r in res.records])
             table[opt, seed] = (cep(miss, 0.5), cep(miss, 0.9))
+            if save:
+                write_json_atomic(Path(save) / f"paper-flat-{opt}-{seed}.json",
+                                  [r.to_json(timings=False) for r in res.records])
             print(f"{opt:12s} seed {seed:5d}: CEP50 {table[opt, seed][0]:6.2f} m, "
                   f"CEP90 {table[opt, seed][1]:6.2f} m, into wind {100 * into:5.1f} %, "
                   f"{len(miss)}/{len(res.records)} landed, {time.perf_counter() - t0:5.1f} s",
@@ -210,6 +223,9 @@ def main() -> None:
     ap.add_argument("--campaign", action="store_true")
     ap.add_argument("--kernel", action="store_true")
     ap.add_argument("--tracking-runs", type=int, default=0)
+    ap.add_argument("--save", help="folder for the per-run records (JSON) of --campaign")
+    ap.add_argument("--preturn", type=float, default=None,
+                    help="MPC preturn t_pre, s, for every option (default: the scenario's)")
     ap.add_argument("--options", nargs="+", default=list(OPTIONS), choices=list(OPTIONS))
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
@@ -222,7 +238,9 @@ def main() -> None:
     if a.tracking or not (a.campaign or a.kernel or a.tracking_runs):
         tracking(a.options)
     if a.campaign:
-        campaigns(a.options, a.runs, a.workers, a.seeds)
+        if a.preturn is not None:
+            print(f"MPC preturn {a.preturn:g} s")
+        campaigns(a.options, a.runs, a.workers, a.seeds, a.preturn, a.save)
 
 
 if __name__ == "__main__":
