@@ -18,8 +18,9 @@ the 6DOF plant, V_h(ψ̇) = V_ss + a1|ψ̇| + a2 ψ̇² and V_z(ψ̇) = V_z + b1
 (|ψ̇| clipped at ψ̇_max; ``vehicle.identify``).  The yaw rate ψ̇ of a segment on a fixed
 ground track depends on the speed it is flown at: with ψ̇_ss and V_g,ss the constant-
 airspeed values, ψ̇ = ψ̇_ss V_g(V_h(ψ̇)) / V_g,ss (the heading change is fixed by the
-track, the time scales with 1/V_g), solved by two fixed-point steps (a contraction:
-|dV_h/dψ̇| ψ̇ / V_h ≤ 0.4 for the reference vehicle).  The segment time is then
+track, the time scales with 1/V_g), solved by two fixed-point steps (in still air the
+map's slope is ψ̇_ss |dV_h/dψ̇| / V_ss ≤ 0.31 for the reference vehicle up to ψ̇_max; it
+is larger into a headwind, where V_g is more sensitive to V_h).  The segment time is then
 seg / V_g(V_h(ψ̇)) and the altitude lost V_z(ψ̇) times it, which replaces the V_z Δt +
 k_yr Δψ of Eq. 7.  Final-approach segments keep the constant-airspeed time (their
 ground speed comes from the problem, and they are straight but for the FAP corner) and
