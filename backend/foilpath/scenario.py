@@ -225,11 +225,16 @@ class Handoff(_Model):
 
 class GustSpec(_Model):
     """Gusts: ``none``; ``dryden`` (MIL-F-8785C or MIL-HDBK-1797 low-altitude forms);
-    ``paper`` (σ in magnitude and direction about the mean wind, Fowler & Rogers Sec. IV.B)."""
+    ``paper`` (σ in magnitude and direction about the mean wind, Fowler & Rogers Sec. IV.B).
+
+    Dryden's intensity is set by W20, the wind speed at 20 ft: ``w20_mps`` if given, else
+    the named ``intensity`` (light / moderate / severe = the standard's 15 / 30 / 45 kt),
+    else (``"from-wind"``, the default) the scenario's own mean wind at 20 ft (6.1 m)
+    above the target's ground, so the turbulence belongs to the wind that is flown."""
 
     model: Literal["none", "dryden", "paper"] = "none"
     form: Literal["MIL-F-8785C", "MIL-HDBK-1797"] = "MIL-F-8785C"
-    intensity: Literal["light", "moderate", "severe"] | None = None
+    intensity: Literal["light", "moderate", "severe", "from-wind"] | None = None
     w20_mps: float | None = Field(None, ge=0.0, le=60.0)
     sigma_speed_mps: float = Field(4 * 0.3048, ge=0.0, le=20.0)
     sigma_direction_deg: float = Field(30.0, ge=0.0, le=180.0)
@@ -327,6 +332,7 @@ class GuidanceSpec(_Model):
     cross_track_max_rad: float | None = Field(None, ge=0.0, le=1.5)
     replan_period_s: float | None = Field(None, ge=0.0, le=600.0)
     periodic_stop_before_fap_s: float | None = Field(None, ge=0.0, le=600.0)
+    drift_switch_ratio: float | None = Field(None, ge=1.0, le=10.0)
     crab_compensation: bool | None = None
     crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
     crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)
@@ -336,6 +342,11 @@ class GuidanceSpec(_Model):
         "flare (both brakes) at this sensed height above the ground, m; 0 (the default):"
         " no flare (the paper)"))
     flare_brake: float | None = Field(None, gt=0.0, le=1.0)
+    glide_control: bool | None = Field(None, description=(
+        "glide-slope control with both brakes on the final approach (sim.settings."
+        "GlideSettings)"))
+    glide_max_brake: float | None = Field(None, ge=0.0, le=1.0)
+    glide_reserve_m: float | None = Field(None, ge=0.0, le=100.0)
 
 
 class EstimatorSpec(_Model):
@@ -745,8 +756,13 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
     mean = mean_wind_of(sc, src)
     kin = kinematics_of(sc)
     cfg = planner_config_of(sc)
+    gspec = sc.wind.gusts.model_dump()
+    if (gspec["model"] == "dryden" and gspec["w20_mps"] is None
+            and gspec["intensity"] in (None, "from-wind")):
+        gspec["intensity"] = None
+        gspec["w20_mps"] = float(math.hypot(*mean.at(W20_HEIGHT_M)))
     try:
-        gusts = gust_config_from_spec(sc.wind.gusts.model_dump())
+        gusts = gust_config_from_spec(gspec)
     except (TypeError, ValueError) as exc:
         raise ScenarioError([("wind.gusts", str(exc))], src) from None
     flight = FlightSetup(
@@ -757,6 +773,10 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
         height_datum=terrain.datum, sensors=SensorConfig.from_spec(sc.sensors.model_dump()))
     return ScenarioSetup(sc, rel, g_t, (tn, te), state, mean.at(sc.handoff.altitude_m), kin,
                          cfg, flight)
+
+
+W20_HEIGHT_M = 20 * 0.3048
+"""Height of MIL-F-8785C's W20 (20 ft), m."""
 
 
 def mean_wind_of(sc: Scenario, source: str | None = None):

@@ -205,7 +205,7 @@ def _draw_fields(index: int, sc) -> dict:
 
 def _kind(plan) -> str:
     """Plan kind with the number of curves of a Bézier plan: ``bezier1``, ``circle``, …"""
-    return f"bezier{plan.n_curves}" if plan.kind == "bezier" else plan.kind
+    return f"bezier{plan.n_curves}" if plan.kind == "bezier" else str(plan.kind)
 
 
 def _j(x):

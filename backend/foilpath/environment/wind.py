@@ -311,7 +311,8 @@ class WindField:
         """Mean (w_n, w_e) at ``altitude_m``, m/s (no gusts, no state change)."""
         return self.mean.at(altitude_m)
 
-    def sample(self, t: float, altitude_m: float, airspeed_mps: float, dt: float) -> WindSample:
+    def sample(self, t: float, altitude_m: float, airspeed_mps: float, dt: float,
+               height_agl_m: float | None = None) -> WindSample:
         """Wind now, then advance the gust state by ``dt``.
 
         Parameters
@@ -324,6 +325,11 @@ class WindField:
             Vehicle airspeed, m/s (sets the Dryden time scales).
         dt : float
             Simulation step, s (≥ 0; 0 reads the wind without advancing the gusts).
+        height_agl_m : float, optional
+            Height above the ground under the vehicle, m: sets the Dryden scales and
+            intensities (MIL-F-8785C's h is above the local ground); default
+            ``altitude_m`` (flat terrain).  The mean profile stays a function of
+            ``altitude_m``.
 
         Returns
         -------
@@ -339,7 +345,8 @@ class WindField:
         g = self.gusts
         if g is None:
             return WindSample(w_n, w_e, self._w_up)
-        d_n, d_e, d_up = g.step(w_n, w_e, altitude_m, airspeed_mps, dt)
+        h_g = altitude_m if height_agl_m is None else height_agl_m
+        d_n, d_e, d_up = g.step(w_n, w_e, h_g, airspeed_mps, dt)
         return WindSample(w_n + d_n, w_e + d_e, self._w_up + d_up)
 
     def to_json(self) -> dict:

@@ -164,6 +164,43 @@ def _trim(p: SixDofParams):
     return tr, arr.copy()
 
 
+@functools.lru_cache(maxsize=32)
+def brake_polar(p: SixDofParams, n: int = 21) -> tuple:
+    """Steady straight glide of the plant against symmetric brake: (δ_s, V_h m/s, V_z m/s)
+    at ``n`` deflections from 0 to 1 (``vehicle.reference.trim``), once per vehicle."""
+    ds = np.linspace(0.0, 1.0, n)
+    tr = [trim(p, float(d)) for d in ds]
+    vh = np.array([t.horizontal_speed_mps for t in tr])
+    vz = np.array([t.sink_rate_mps for t in tr])
+    for a in (ds, vh, vz):
+        a.setflags(write=False)
+    return ds, vh, vz
+
+
+def glide_brake(dist_m: float, height_m: float, wind_along_mps: float, wind_cross_mps: float,
+                polar: tuple, max_brake: float) -> float:
+    """Symmetric brake whose steady glide covers ``dist_m`` over the ground from
+    ``height_m`` (glide-slope control of the final approach, ``GlideSettings``).
+
+    The ground glide ratio at δ_s is G(δ_s) = (√(V_h² − w_c²) + w_a) / V_z (w_a the wind
+    along the approach, positive behind; w_c across it), decreasing in δ_s on the
+    reference polar; the δ_s with G = dist / height is interpolated, clipped to
+    [0, ``max_brake``]: 0 when even the flattest glide falls short, ``max_brake`` when even
+    the steepest lands long or the target is already behind (dist ≤ 0).
+    """
+    if dist_m <= 0.0:
+        return max_brake
+    if height_m <= 0.1:
+        return 0.0
+    ds, vh, vz = polar
+    g = (np.sqrt(np.maximum(vh * vh - wind_cross_mps * wind_cross_mps, 0.0))
+         + wind_along_mps) / vz
+    req = dist_m / height_m
+    # g decreases with δ_s: interpolate on the reversed arrays
+    d = float(np.interp(req, g[::-1], ds[::-1]))
+    return min(max(d, 0.0), max_brake)
+
+
 def _controller(fit: VehicleFit, dt: float, g: GuidanceSettings) -> MPCController:
     """A fresh controller for one run (its own command-hold state); its gains (Eq. 20)
     are computed once per configuration and shared read-only (``control.mpc.mpc_gains``)."""
@@ -327,9 +364,13 @@ class Flight:
                      + (SENSED_HISTORY_FIELDS if self.nav else ())}
         self.n_max = int(math.ceil(fs.max_time_s / self.dt))
         self._w = None
+        self.polar = brake_polar(fs.vehicle) if self.g.glide.control else None
+        self.t_glide = None
 
         # the initial plan at hand-off: the estimator has seen the wind once
-        self.w_first = self.wind.sample(0.0, self.h0, self.v_air_trim, self.dt)
+        g0 = bilinear_height(*self.hf_args, st0.north_m, st0.east_m)
+        self.w_first = self.wind.sample(0.0, self.h0, self.v_air_trim, self.dt,
+                                        height_agl_m=self.h0 - (0.0 if math.isnan(g0) else g0))
         self.est.update(0.0, (self.w_first.w_n, self.w_first.w_e), self.dt)
         psi_nav = float(x[sd.X_PSI])  # the hand-off heading is known (unwrapping reference)
         if self.nav is not None or self.est.uses_navigation:
@@ -372,11 +413,30 @@ class Flight:
                               fs.terrain)
         else:
             t_call = time.perf_counter()
+            reserve = self.g.glide.reserve_m if self.polar is not None else 0.0
+            if reserve > 0.0:
+                # plan from `reserve` lower: the Bézier plan arrives that much high, for
+                # the glide control to spend on the final approach (GlideSettings)
+                low = dataclasses.replace(state, altitude_m=max(state.altitude_m - reserve,
+                                                                0.1))
+                p = bezier_plan(low, self.target, w_plan, fs.kinematics, fs.planner,
+                                fs.terrain, previous=previous, quick=quick)
+                if p is not None and p.kind == PlanKind.BEZIER:
+                    shift = state.altitude_m - low.altitude_m
+                    p = dataclasses.replace(p, path=dataclasses.replace(
+                        p.path, altitude_m=np.asarray(p.path.altitude_m) + shift),
+                        solve_time_s=time.perf_counter() - t_call,
+                        extras={**p.extras, "energy_reserve_m": shift})
+                    self.solve_times.append(p.solve_time_s)
+                    return p
+                # no Bézier plan with the reserve: plan from the true state
             p = bezier_plan(state, self.target, w_plan, fs.kinematics, fs.planner, fs.terrain,
                             previous=previous, quick=quick)
             if p is None:
                 self.solve_times.append(time.perf_counter() - t_call)
                 return None
+            if reserve > 0.0:
+                p = dataclasses.replace(p, solve_time_s=time.perf_counter() - t_call)
         self.solve_times.append(p.solve_time_s)
         return p
 
@@ -425,7 +485,7 @@ class Flight:
         if s.k == 0:
             w = self.w_first  # sampled for the initial plan
         else:
-            w = self.wind.sample(s.t, h_, self.v_air_trim, self.dt)
+            w = self.wind.sample(s.t, h_, self.v_air_trim, self.dt, height_agl_m=h_ - ground)
             self.est.update(s.t, (w.w_n, w.w_e), self.dt)
         self._w = w
         v_nav = vel = None
@@ -540,6 +600,13 @@ class Flight:
         if newp is None:  # a periodic refresh found nothing better: keep flying the plan
             self._event(s.t, EventKind.PERIODIC_REPLAN, "kept the current plan")
             return
+        if (reason == ReplanReason.PERIODIC and kind == PlanKind.BEZIER
+                and newp.kind == PlanKind.DRIFT and math.hypot(west[0], west[1])
+                < rp.drift_switch_ratio * self.fs.kinematics.v_ss_mps):
+            self._event(s.t, EventKind.PERIODIC_REPLAN, "kept the current plan (wind "
+                        f"estimate {math.hypot(west[0], west[1]):.2f} m/s, below "
+                        f"{rp.drift_switch_ratio:g} V_ss for the drift approach)")
+            return
         if reason == ReplanReason.CIRCLE_RETRY and newp.kind == PlanKind.CIRCLE:
             self._event(s.t, EventKind.CIRCLE_RETRY, "no Bézier path yet")  # circle kept
             return
@@ -588,6 +655,10 @@ class Flight:
         cmd = self.cmd
         cmd[0] = -da if da < 0.0 else 0.0
         cmd[1] = da if da > 0.0 else 0.0
+        if self.polar is not None:
+            ds = self._glide(nav)
+            cmd[0] = min(1.0, cmd[0] + ds)
+            cmd[1] = min(1.0, cmd[1] + ds)
         if fl.height_m > 0.0 and (s.t_flare is not None or nav.height_m <= fl.height_m):
             if s.t_flare is None:
                 s.t_flare = s.t
@@ -603,6 +674,22 @@ class Flight:
         u[sd.U_WE] = w.w_e
         u[sd.U_WD] = -w.w_up
         return da
+
+    def _glide(self, nav: Nav) -> float:
+        """Glide-slope control on a Bézier plan's final approach (``GlideSettings``)."""
+        s, a = self.s, self.s.active
+        if a.final_dir is None or s.t < a.fap_time:
+            return 0.0
+        u = a.final_dir
+        dist = ((self.target[0] - nav.north_m) * u[0] + (self.target[1] - nav.east_m) * u[1])
+        w = self.est.estimate()
+        ds = glide_brake(dist, nav.altitude_m, w[0] * u[0] + w[1] * u[1],
+                         -w[0] * u[1] + w[1] * u[0], self.polar, self.g.glide.max_brake)
+        if self.t_glide is None:
+            self.t_glide = s.t
+            self._event(s.t, EventKind.GLIDE_CONTROL, f"final approach: {dist:.1f} m to go "
+                        f"from {nav.altitude_m:.1f} m (sensed), both brakes +{ds:.2f}")
+        return ds
 
     def record(self, truth: tuple, nav: Nav, da: float) -> None:
         """Stage 6: history samples every ``history_every`` steps."""

@@ -41,10 +41,12 @@ class ActivePlan:
         Crosswind clip of the wind triangle, fraction of ``v_air``.
     fap_time : float
         When the final approach begins (Bézier plans: the FAP sample; others: the end), s.
+    final_dir : ndarray (2,) or None
+        Unit ground direction of a Bézier plan's final approach (FAP → target).
     """
 
     __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
-                 "wind_now", "v_air", "cross_limit")
+                 "wind_now", "v_air", "cross_limit", "final_dir")
 
     def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95):
         self.plan = plan
@@ -65,8 +67,14 @@ class ActivePlan:
         self.wind_now = None
         self.v_air = 0.0
         self.cross_limit = cross_limit
+        self.final_dir = None
         if plan.kind == PlanKind.BEZIER and self.t.size > N_FINAL_APPROACH:
             self.fap_time = float(self.t[-N_FINAL_APPROACH])
+            d = np.array([self.n[-1] - self.n[-N_FINAL_APPROACH],
+                          self.e[-1] - self.e[-N_FINAL_APPROACH]])
+            nd = float(np.hypot(*d))
+            if nd > 1e-6:
+                self.final_dir = d / nd
         else:
             self.fap_time = float(self.t[-1])
 

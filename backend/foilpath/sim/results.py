@@ -129,6 +129,8 @@ class EventKind(StrEnum):
     """A periodic refresh that kept the plan being flown."""
     OFF_GRID = "off grid"
     FLARE = "flare"
+    GLIDE_CONTROL = "glide control"
+    """The glide-slope control of the final approach began (sim.settings.GlideSettings)."""
     TIME_LIMIT = "time limit"
     GROUND_CONTACT = "ground contact"
     ERROR = "error"

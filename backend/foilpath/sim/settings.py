@@ -61,6 +61,11 @@ class ReplanSettings:
     periodic_stop_before_fap_s : float
         No periodic replan whose plan would take over later than this before the final
         approach begins, s.
+    drift_switch_ratio : float
+        A periodic refresh replaces a flown Bézier plan by the high-wind drift approach
+        only when the wind estimate exceeds this multiple of V_ss (a gust that takes the
+        estimate just past V_ss keeps the Bézier plan; the Eq. 14 trigger still follows
+        the planner's rule).
     keep_bezier : bool
         When a tracking-error replan finds no Bézier path, keep flying the Bézier plan
         instead of switching to the fallback (Sec. II.D allows either).
@@ -77,6 +82,7 @@ class ReplanSettings:
     replan_min_altitude_m: float = 10.0
     replan_period_s: float = 1.0
     periodic_stop_before_fap_s: float = 1.0
+    drift_switch_ratio: float = 1.1
     keep_bezier: bool = False
     dubins_refresh: bool = True
 
@@ -154,8 +160,39 @@ class FlareSettings:
     brake: float = 1.0
 
 
+@dataclass(frozen=True)
+class GlideSettings:
+    """Glide-slope control on the final approach (Foilpath; not in the paper).  Flat
+    names ``glide_control``, ``glide_max_brake``.
+
+    From the start of a Bézier plan's final approach (the FAP) to the ground, both brakes
+    are pulled by the symmetric deflection δ_s whose steady glide over the ground (the
+    plant's trimmed polar V_h(δ_s), V_z(δ_s) in the wind estimate along the approach)
+    brings the vehicle from its height to the target: a vehicle that arrives high at the
+    FAP steepens its glide instead of landing long.  ``sim.closed_loop`` (stage
+    "control"), measured in docs/benchmarks.md.
+
+    Attributes
+    ----------
+    control : bool
+        Switch.
+    max_brake : float
+        Largest symmetric deflection it commands, in [0, 1].
+    reserve_m : float
+        With ``control`` on, Bézier plans are made from the state this much *lower* than
+        it is, so they reach the target this much high: an energy reserve that the brakes
+        spend on the final approach, and that a vehicle arriving low can give up (the
+        plan's altitudes are shifted back, so d_err compares true heights), m.
+    """
+
+    control: bool = False
+    max_brake: float = 1.0
+    reserve_m: float = 0.0
+
+
 _GROUPS = (("replanning", "", ReplanSettings), ("tracking", "", TrackingSettings),
-           ("mpc", "mpc_", MPCSettings), ("flare", "flare_", FlareSettings))
+           ("mpc", "mpc_", MPCSettings), ("flare", "flare_", FlareSettings),
+           ("glide", "glide_", GlideSettings))
 """(attribute, flat-name prefix, dataclass) of every group."""
 
 
@@ -176,6 +213,7 @@ class GuidanceSettings:
     tracking : TrackingSettings
     mpc : MPCSettings
     flare : FlareSettings
+    glide : GlideSettings
     """
 
     method: str = "bezier"
@@ -185,6 +223,7 @@ class GuidanceSettings:
     tracking: TrackingSettings = field(default_factory=TrackingSettings)
     mpc: MPCSettings = field(default_factory=MPCSettings)
     flare: FlareSettings = field(default_factory=FlareSettings)
+    glide: GlideSettings = field(default_factory=GlideSettings)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -248,7 +287,7 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
         return ({"profile": "paper", "replan_period_s": 0.0, "min_replan_interval_s": 1.0,
                  "keep_bezier": False, "dubins_refresh": False,
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
-                 "flare_height_m": 0.0},
+                 "flare_height_m": 0.0, "glide_control": False},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
                  "fap_aware_fallback": False})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")

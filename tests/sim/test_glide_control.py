@@ -1,0 +1,59 @@
+"""Glide-slope control of the final approach (sim.settings.GlideSettings): the brake law
+against the plant's trimmed polar, and its effect in closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from foilpath.scenario import build, load_scenario, parse_scenario
+from foilpath.sim.closed_loop import brake_polar, glide_brake, simulate
+from foilpath.sim.results import EventKind
+from foilpath.vehicle.reference import REFERENCE_VEHICLE, trim
+
+
+def test_brake_polar_is_the_trim_of_the_plant():
+    ds, vh, vz = brake_polar(REFERENCE_VEHICLE)
+    assert ds[0] == 0.0 and ds[-1] == 1.0
+    t = trim(REFERENCE_VEHICLE, 0.5)
+    i = int(np.argmin(abs(ds - 0.5)))
+    assert (vh[i], vz[i]) == (t.horizontal_speed_mps, t.sink_rate_mps)
+    # braking steepens the glide over the whole range (what the control relies on)
+    assert np.all(np.diff(vh / vz) < 0.0)
+
+
+@pytest.mark.parametrize("delta", [0.0, 0.3, 0.55, 1.0])
+def test_brake_law_inverts_the_polar_in_still_air(delta):
+    """The deflection whose still-air glide ratio V_h/V_z equals dist/height is δ itself
+    (linear interpolation between grid points: within a grid step's error)."""
+    polar = brake_polar(REFERENCE_VEHICLE)
+    t = trim(REFERENCE_VEHICLE, delta)
+    height = 12.0
+    dist = height * t.horizontal_speed_mps / t.sink_rate_mps
+    assert glide_brake(dist, height, 0.0, 0.0, polar, 1.0) == pytest.approx(delta, abs=0.01)
+
+
+def test_brake_law_in_a_headwind_and_at_its_limits():
+    polar = brake_polar(REFERENCE_VEHICLE)
+    t = trim(REFERENCE_VEHICLE, 0.4)
+    w = -3.0  # 3 m/s on the nose
+    dist = 10.0 * (t.horizontal_speed_mps + w) / t.sink_rate_mps
+    assert glide_brake(dist, 10.0, w, 0.0, polar, 1.0) == pytest.approx(0.4, abs=0.01)
+    assert glide_brake(1000.0, 10.0, 0.0, 0.0, polar, 1.0) == 0.0  # short: no brake
+    assert glide_brake(0.5, 10.0, 0.0, 0.0, polar, 0.7) == 0.7  # long: the limit
+    assert glide_brake(-2.0, 10.0, 0.0, 0.0, polar, 0.8) == 0.8  # target behind
+
+
+def test_a_vehicle_that_arrives_high_lands_nearer_with_glide_control():
+    """The planner believes the vehicle sinks 8 % faster than it does (planner.kinematics),
+    so it arrives high at the FAP and lands long; the glide control takes most of it out."""
+    doc = load_scenario("paper-nominal").to_json()
+    doc["planner"]["kinematics"] = {"v_z_mps": 4.11 * 1.08}
+    doc["guidance"]["replan_period_s"] = 0.0
+    off = simulate(build(parse_scenario(doc)))
+    doc["guidance"]["glide_control"] = True
+    on = simulate(build(parse_scenario(doc)))
+    assert off.miss_distance_m > 8.0
+    assert on.miss_distance_m < 0.5 * off.miss_distance_m
+    assert any(e.kind == EventKind.GLIDE_CONTROL for e in on.events)
+    assert not any(e.kind == EventKind.GLIDE_CONTROL for e in off.events)
