@@ -331,6 +331,7 @@ class GuidanceSpec(_Model):
     cross_track_filter_s: float | None = Field(None, ge=0.0, le=60.0)
     cross_track_max_rad: float | None = Field(None, ge=0.0, le=1.5)
     replan_period_s: float | None = Field(None, ge=0.0, le=600.0)
+    full_refresh_after_s: float | None = Field(None, ge=0.0, le=600.0)
     periodic_stop_before_fap_s: float | None = Field(None, ge=0.0, le=600.0)
     drift_switch_ratio: float | None = Field(None, ge=1.0, le=10.0)
     crab_compensation: bool | None = None

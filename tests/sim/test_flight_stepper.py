@@ -72,14 +72,17 @@ def test_periodic_attempts_do_not_hold_off_the_eq_14_trigger():
     """With a periodic attempt every second and a 2 s minimum interval, the tracking-error
     trigger must still fire: the interval runs from the last tracking-error replan or plan
     switch, not from the last periodic attempt (it used to be reset every second)."""
-    fired = 0
-    for seed in (3, 4, 5):
+    fired = flights = 0
+    for seed in (3, 4, 5, 6, 7):
         r = simulate(_gusty(seed=seed, d_tol_m=3.0, d_0_m=1.0))
+        if r.plans[0].plan.kind != "bezier":
+            continue  # no periodic refresh without a Bézier plan to refresh
+        flights += 1
         reasons = [p.reason for p in r.plans]
         assert ReplanReason.PERIODIC in reasons or any(
             e.kind == EventKind.PERIODIC_REPLAN for e in r.events)
         fired += reasons.count(ReplanReason.TRACKING_ERROR)
-    assert fired >= 3
+    assert flights >= 3 and fired >= 3
 
 
 @pytest.mark.parametrize("r_yaw", [0.0, 0.3, -0.76])
@@ -97,3 +100,17 @@ def test_predicted_state_is_the_kinematic_model_integrated_over_the_lead(r_yaw):
     assert (p.north_m, p.east_m, p.altitude_m) == pytest.approx(tuple(x[:3]), abs=1e-3)
     assert math.remainder(p.heading_rad - x[3], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
     assert -math.pi < p.heading_rad <= math.pi
+
+
+def test_periodic_refreshes_replace_a_bezier_plan_only_by_a_bezier_or_drift_plan():
+    """Sec. II.D "a previous valid path may be kept": a periodic refresh (quick, or in full
+    once the plan is older than full_refresh_after_s) that finds no Bézier path keeps the
+    plan being flown instead of switching to a fallback."""
+    n_periodic = 0
+    for seed in (3, 4, 5, 6):
+        r = simulate(_gusty(seed=seed, full_refresh_after_s=1.5))
+        for prev, rec in zip(r.plans, r.plans[1:]):
+            if rec.reason == ReplanReason.PERIODIC and prev.plan.kind == "bezier":
+                n_periodic += 1
+                assert rec.plan.kind in ("bezier", "drift")
+    assert n_periodic >= 10

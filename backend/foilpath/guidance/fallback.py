@@ -78,6 +78,7 @@ from scipy.optimize import brentq, minimize_scalar
 from foilpath.environment.terrain import Heightfield
 from foilpath.geometry.angles import wrap_angle
 from foilpath.geometry.dubins import DubinsPath, dubins_shortest, dubins_to_point
+from foilpath.guidance.kinematics import ground_course
 from foilpath.guidance.plan import RATE_MARGIN, GuidanceState, Plan, PlannerConfig, PlanPath
 from foilpath.vehicle.parameters import KinematicParams
 
@@ -191,13 +192,6 @@ def wind_triangle(course_rad, wind_ne, v_air_mps: float, *, near_heading=None,
     if np.all(ok):
         return psi, vg
     return (np.where(ok, psi, np.nan), np.where(ok, vg, np.nan))
-
-
-def ground_course(heading_rad: float, wind_ne, v_air_mps: float) -> float:
-    """Ground course (rad) of air heading ``heading_rad`` in wind ``wind_ne`` (Eq. 6)."""
-    vn = float(wind_ne[0]) + v_air_mps * math.cos(heading_rad)
-    ve = float(wind_ne[1]) + v_air_mps * math.sin(heading_rad)
-    return math.atan2(ve, vn) if math.hypot(vn, ve) > 0.0 else float(heading_rad)
 
 
 def required_circle_radius(wind_speed_mps: float, params: KinematicParams,
@@ -762,7 +756,7 @@ def circle_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
     r = max(float(config.circle_radius_m), rho_e)
     enlarged = r > float(config.circle_radius_m)
 
-    gamma0 = ground_course(psi0, wind, v)
+    gamma0, _ = ground_course(psi0, wind, params)
     entry, sigma, beta_j = _best_entry(p0, gamma0, target, r, rho_e)
 
     s_e = np.unique(np.concatenate([entry.sample_s(step_m), entry.breakpoints()]))

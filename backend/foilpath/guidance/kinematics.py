@@ -60,7 +60,10 @@ def step_exact(x, u, dt: float, params: KinematicParams,
 
 
 def ground_course(heading_rad: float, wind_ne, params: KinematicParams) -> tuple[float, float]:
-    """Ground course (rad) and ground speed (m/s) when flying ``heading_rad`` in ``wind_ne``."""
-    gn = params.v_ss_mps * math.cos(heading_rad) + wind_ne[0]
-    ge = params.v_ss_mps * math.sin(heading_rad) + wind_ne[1]
-    return math.atan2(ge, gn), math.hypot(gn, ge)
+    """Ground course (rad) and ground speed (m/s) when flying ``heading_rad`` in ``wind_ne``
+    (Eq. 6; the one ground course of the code base).  With zero ground speed the course
+    is the heading."""
+    gn = params.v_ss_mps * math.cos(heading_rad) + float(wind_ne[0])
+    ge = params.v_ss_mps * math.sin(heading_rad) + float(wind_ne[1])
+    vg = math.hypot(gn, ge)
+    return (math.atan2(ge, gn) if vg > 0.0 else float(heading_rad)), vg

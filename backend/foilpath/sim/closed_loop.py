@@ -128,6 +128,12 @@ class FlightSetup:
     sensors : SensorConfig
         Navigation sensors (environment.sensors); disabled by default: the guidance and
         the MPC read the true state.
+    estimator_warm_start : bool
+        A moving-average estimator has already averaged the wind at the hand-off altitude
+        over its window when terminal guidance takes over (the vehicle was flying before
+        the hand-off): the wind field is run from −``window_s``.  False: the estimator
+        starts at the hand-off with one sample (the initial plan then sees a single noisy
+        sample of a gusty wind).
     """
 
     name: str
@@ -149,6 +155,7 @@ class FlightSetup:
     target_ground_elevation_m: float = 0.0
     height_datum: str = "target ground"
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    estimator_warm_start: bool = True
 
 
 @functools.lru_cache(maxsize=32)
@@ -263,6 +270,8 @@ class LoopState:
         Tracking error of Eq. 13 this step, m.
     t_flare : float or None
         When the flare began, s.
+    glide_ds : float
+        Symmetric brake of the glide-slope control this step (0 when off).
     end : str or None
         Why the flight ended: "ground contact", "time limit", "error".
     impact : tuple or None
@@ -287,6 +296,7 @@ class LoopState:
     psi_nav: float = 0.0
     d_err: float = 0.0
     t_flare: float | None = None
+    glide_ds: float = 0.0
     end: str | None = None
     impact: tuple | None = None
 
@@ -367,10 +377,18 @@ class Flight:
         self.polar = brake_polar(fs.vehicle) if self.g.glide.control else None
         self.t_glide = None
 
-        # the initial plan at hand-off: the estimator has seen the wind once
         g0 = bilinear_height(*self.hf_args, st0.north_m, st0.east_m)
+        agl0 = self.h0 - (0.0 if math.isnan(g0) else g0)
+        warm = (float(getattr(self.est, "window_s", 0.0))
+                if fs.estimator_warm_start and not self.est.uses_navigation else 0.0)
+        for k in range(-int(round(warm / self.dt)), 0):
+            # before the hand-off: the estimator averages the wind over its window
+            w = self.wind.sample(k * self.dt, self.h0, self.v_air_trim, self.dt,
+                                 height_agl_m=agl0)
+            self.est.update(k * self.dt, (w.w_n, w.w_e), self.dt)
+        # the initial plan at hand-off: the estimator has seen the wind (at least) once
         self.w_first = self.wind.sample(0.0, self.h0, self.v_air_trim, self.dt,
-                                        height_agl_m=self.h0 - (0.0 if math.isnan(g0) else g0))
+                                        height_agl_m=agl0)
         self.est.update(0.0, (self.w_first.w_n, self.w_first.w_e), self.dt)
         psi_nav = float(x[sd.X_PSI])  # the hand-off heading is known (unwrapping reference)
         if self.nav is not None or self.est.uses_navigation:
@@ -516,7 +534,8 @@ class Flight:
         for every replan and refresh: :func:`~foilpath.sim.reference.predict_state`)."""
         return predict_state(nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad,
                              nav.yaw_rate_rad_s, self.est.estimate(), self.fs.kinematics,
-                             self.g.replanning.replan_lead_s)
+                             self.g.replanning.replan_lead_s,
+                             turn_dependent=self.fs.planner.turn_dependent_speed)
 
     def _trigger(self, nav: Nav) -> ReplanReason | None:
         """The replanning policy: why a new plan is wanted now, if at all."""
@@ -594,10 +613,13 @@ class Flight:
         west = self.est.estimate()
         regime_changed = (kind == PlanKind.DRIFT
                           and math.hypot(west[0], west[1]) < self.fs.kinematics.v_ss_mps)
-        quick = reason == ReplanReason.PERIODIC and not regime_changed
+        stale = s.t - s.last_plan_made >= rp.full_refresh_after_s
+        quick = reason == ReplanReason.PERIODIC and not regime_changed and not stale
         newp = self._solve(s.t, pred, reason, prev, quick=quick)
         s.last_replan = s.t
-        if newp is None:  # a periodic refresh found nothing better: keep flying the plan
+        if newp is None or (reason == ReplanReason.PERIODIC and not regime_changed
+                            and newp.kind not in _FLOWN_BY_PERIODIC):
+            # a periodic refresh found nothing better: keep flying the plan
             self._event(s.t, EventKind.PERIODIC_REPLAN, "kept the current plan")
             return
         if (reason == ReplanReason.PERIODIC and kind == PlanKind.BEZIER
@@ -647,6 +669,10 @@ class Flight:
             s.wind_lp[1] += self.a_lp * (west[1] - s.wind_lp[1])
             s.active.wind_now = (s.wind_lp[0], s.wind_lp[1])
             s.active.v_air = self.fs.kinematics.v_ss_mps
+            if self.polar is not None and s.glide_ds > 0.0:
+                # under the glide brake the vehicle flies slower: the crab for its airspeed
+                ds_, vh_, _ = self.polar
+                s.active.v_air = float(np.interp(s.glide_ds, ds_, vh_))
 
     def control(self, nav: Nav) -> float:
         """Stage 5: MPC → δ_a, the flare, actuators; the plant's inputs.  Returns δ_a."""
@@ -656,7 +682,7 @@ class Flight:
         cmd[0] = -da if da < 0.0 else 0.0
         cmd[1] = da if da > 0.0 else 0.0
         if self.polar is not None:
-            ds = self._glide(nav)
+            ds = s.glide_ds = self._glide(nav)
             cmd[0] = min(1.0, cmd[0] + ds)
             cmd[1] = min(1.0, cmd[1] + ds)
         if fl.height_m > 0.0 and (s.t_flare is not None or nav.height_m <= fl.height_m):

@@ -128,15 +128,17 @@ class ActivePlan:
 
 def predict_state(north_m: float, east_m: float, altitude_m: float, heading_rad: float,
                   yaw_rate_rad_s: float, wind_ne, kin: KinematicParams,
-                  lead_s: float) -> GuidanceState:
+                  lead_s: float, turn_dependent: bool = False) -> GuidanceState:
     """The state ``lead_s`` ahead, from which a replan starts (Sec. II.D).
 
     The planner's kinematic model (Eqs. 6-7) solved exactly over the lead
     (:func:`foilpath.guidance.kinematics.step_exact`): an arc at the current yaw rate in
-    the current wind estimate, with the turn's extra sink k_yr |ψ̇|.  The altitude is
-    kept above 0.1 m.
+    the current wind estimate, with the turn's extra sink k_yr |ψ̇| (``turn_dependent``:
+    the turn polar's V_h(ψ̇), V_z(ψ̇), as the planner uses it with
+    ``PlannerConfig.turn_dependent_speed``).  The altitude is kept above 0.1 m.
     """
     x = step_exact((north_m, east_m, altitude_m, heading_rad),
-                   (yaw_rate_rad_s, float(wind_ne[0]), float(wind_ne[1]), 0.0), lead_s, kin)
+                   (yaw_rate_rad_s, float(wind_ne[0]), float(wind_ne[1]), 0.0), lead_s, kin,
+                   turn_dependent=turn_dependent)
     return GuidanceState(float(x[0]), float(x[1]), max(float(x[2]), 0.1),
                          float(wrap_angle(x[3])))

@@ -58,6 +58,11 @@ class ReplanSettings:
         drift) plan is flown and its final approach has not begun; such a periodic plan
         replaces the current one only when it is a Bézier plan (Sec. II.D: "a previous
         valid path may be kept").  0 switches periodic replanning off, s.
+    full_refresh_after_s : float
+        A periodic refresh is quick (warm start and one guess) while the plan being flown
+        is younger than this; once it is older (quick refreshes kept failing while the
+        wind moved on), the refresh runs every tier, and still replaces the plan only
+        with a Bézier plan, s.
     periodic_stop_before_fap_s : float
         No periodic replan whose plan would take over later than this before the final
         approach begins, s.
@@ -81,6 +86,7 @@ class ReplanSettings:
     min_replan_interval_s: float = 2.0
     replan_min_altitude_m: float = 10.0
     replan_period_s: float = 1.0
+    full_refresh_after_s: float = 3.0
     periodic_stop_before_fap_s: float = 1.0
     drift_switch_ratio: float = 1.1
     keep_bezier: bool = False
