@@ -74,9 +74,10 @@ def fly_eq6(p, state, wind, params):
 def test_paper_nominal_case_is_one_curve_and_meets_z_r():
     """Fowler & Rogers Sec. IV.A, Fig. 12: single Bézier curve, impact ≈ on target."""
     setup = build(load_scenario("paper-nominal"))
-    p = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics, setup.planner)
+    cfg = PlannerConfig()  # the paper's Table 1 planner (the profiles add the turn polar)
+    p = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics, cfg)
     assert p.kind == "bezier" and p.n_curves == 1
-    assert p.predicted_miss_m < setup.planner.z_r_m
+    assert p.predicted_miss_m < cfg.z_r_m
     assert p.max_yaw_rate_rad_s < setup.kinematics.yaw_rate_max_rad_s
     pos, z_end = fly_eq6(p, setup.state, setup.wind_ne, setup.kinematics)
     assert math.hypot(*pos[-1]) < 1.0 and abs(z_end) < 1.0

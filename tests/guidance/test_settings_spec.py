@@ -10,6 +10,7 @@ import pytest
 from foilpath.guidance.plan import PlannerConfig
 from foilpath.scenario import GuidanceSpec, PlannerSpec, build, parse_scenario
 from foilpath.sim.closed_loop import GuidanceSettings
+from foilpath.sim.settings import profile_defaults
 
 DOC = {"schema_version": 1, "name": "defaults",
        "handoff": {"north_m": 30.0, "east_m": 100.0, "altitude_m": 150.0, "heading_deg": 0.0}}
@@ -56,7 +57,8 @@ def test_guidance_spec_overrides_reach_the_flight():
 
 def test_planner_spec_has_every_planner_config_field():
     assert set(PlannerSpec.model_fields) - {"kinematics"} == _names(PlannerConfig)
-    assert build(parse_scenario(DOC)).planner == PlannerConfig()
+    prof, planner = profile_defaults("foilpath")
+    assert build(parse_scenario(DOC)).planner == PlannerConfig(**planner)
     doc = {**DOC, "planner": {"reach_rule": "eq12", "best_effort": "into_wind",
                               "high_wind_mode": "paper", "yaw_rate_margin": 1.1}}
     cfg = build(parse_scenario(doc)).planner

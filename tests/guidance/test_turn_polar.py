@@ -115,7 +115,8 @@ def test_native_and_wrapper_agree_with_the_polar(nc, state, wind):
 
 def test_plan_timeline_is_longer_in_turns_and_the_option_reaches_the_scenario():
     """A plan with the option on takes longer than the default's through its turns; the
-    scenario's ``planner.turn_dependent_speed`` switches it (default off)."""
+    scenario's ``planner.turn_dependent_speed`` switches it (``PlannerConfig`` default
+    off; both guidance profiles turn it on, sim.settings.SHARED_PLANNER)."""
     st = GuidanceState(-120.0, 80.0, 152.4, 1.5)
     off = P.plan(st, (0.0, 0.0), (2.0, 0.0), KIN, PlannerConfig())
     on = P.plan(st, (0.0, 0.0), (2.0, 0.0), KIN, PlannerConfig(turn_dependent_speed=True))
@@ -125,9 +126,10 @@ def test_plan_timeline_is_longer_in_turns_and_the_option_reaches_the_scenario():
            "target": {"north_m": 0.0, "east_m": 0.0},
            "handoff": {"north_m": -120.0, "east_m": 0.0, "altitude_m": 152.4,
                        "heading_deg": 0.0}}
-    assert build(parse_scenario(doc)).planner.turn_dependent_speed is False
-    doc["planner"] = {"turn_dependent_speed": True}
+    assert PlannerConfig().turn_dependent_speed is False
     assert build(parse_scenario(doc)).planner.turn_dependent_speed is True
+    doc["planner"] = {"turn_dependent_speed": False}
+    assert build(parse_scenario(doc)).planner.turn_dependent_speed is False
 
 
 def test_python_kinematic_model_with_the_polar():

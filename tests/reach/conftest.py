@@ -21,5 +21,5 @@ def nominal_map(nominal_setup):
 @pytest.fixture(scope="session")
 def decision_map(nominal_setup):
     """5 x 5 positions (600 m square) x 3 headings x 4 altitudes."""
-    return reach_map(nominal_setup, grid=5, headings=3, altitudes=[80.0, 120.0, 152.4, 250.0],
+    return reach_map(nominal_setup, grid=5, headings=3, altitudes=[100.0, 120.0, 152.4, 250.0],
                      half_width_m=300.0, executor=SerialExecutor())

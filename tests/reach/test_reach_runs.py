@@ -11,6 +11,7 @@ import pytest
 from foilpath.campaign.executors import LocalExecutor, SerialExecutor
 from foilpath.reach import NOT_PLANNED, ReachGrid, fly_seed, reach_map, start_reach
 from foilpath.reach.core import FLIGHTS_PER_TASK
+from foilpath.scenario import build, load_scenario
 from foilpath.sim.closed_loop import simulate
 
 
@@ -43,7 +44,9 @@ def test_json_document_structure(nominal_map):
     c = doc["cells"][(2 * 7 + 5) * 4 + 3]
     assert (c["north_m"], c["east_m"], c["heading_deg"]) == (g.north_m[2], g.east_m[5], 270.0)
     assert doc["wind"][0]["to_deg"] == pytest.approx(0.0)  # paper-nominal: wind to the north
-    assert doc["final_approach_points"][0]["north_m"] == pytest.approx(60 * 0.3048)
+    # the FAP of the scenario's planner (the foilpath profile's 30 m), downwind (north)
+    assert doc["final_approach_points"][0]["north_m"] == pytest.approx(
+        build(load_scenario("paper-nominal")).planner.fap_distance_m)
     assert doc["timing"]["plans"] == g.size and doc["timing"]["plans_per_s"] > 0
     assert sum(doc["counts"].values()) == g.size
 

@@ -50,6 +50,8 @@ def test_a_vehicle_that_arrives_high_lands_nearer_with_glide_control():
     doc = load_scenario("paper-nominal").to_json()
     doc["planner"]["kinematics"] = {"v_z_mps": 4.11 * 1.08}
     doc["guidance"]["replan_period_s"] = 0.0
+    doc["guidance"]["glide_control"] = False
+    doc["guidance"]["glide_reserve_m"] = 0.0
     off = simulate(build(parse_scenario(doc)))
     doc["guidance"]["glide_control"] = True
     on = simulate(build(parse_scenario(doc)))

@@ -79,7 +79,7 @@ from .results import (
     landing_wind,
     predicted_miss_text,
 )
-from .settings import GuidanceSettings
+from .settings import FOILPATH_PLANNER, GuidanceSettings
 
 __all__ = ["TERRAIN_STRIKE_HEIGHT_M", "Flight", "FlightSetup", "FlightUpdate",
            "GuidanceSettings", "LoopState", "simulate"]
@@ -113,7 +113,10 @@ class FlightSetup:
     kinematics : KinematicParams
         The planner's model (may differ from the plant on purpose: parameter scatter).
     planner : PlannerConfig
+        Default: the ``foilpath`` profile's (``sim.settings.FOILPATH_PLANNER`` over the
+        paper's Table 1 values of ``PlannerConfig()``).
     guidance : GuidanceSettings
+        Default: the ``foilpath`` profile's (the dataclass defaults).
     vehicle : SixDofParams
         The plant.
     fit : VehicleFit
@@ -145,7 +148,7 @@ class FlightSetup:
     gusts: object = None
     estimator: dict = field(default_factory=lambda: {"kind": "true"})
     kinematics: KinematicParams = REFERENCE_FIT.kinematic
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(**FOILPATH_PLANNER))
     guidance: GuidanceSettings = field(default_factory=GuidanceSettings)
     vehicle: SixDofParams = REFERENCE_VEHICLE
     fit: VehicleFit = REFERENCE_FIT
@@ -531,11 +534,15 @@ class Flight:
 
     def _predict(self, nav: Nav) -> GuidanceState:
         """The state ``replan_lead_s`` ahead that a replan starts from (one prediction
-        for every replan and refresh: :func:`~foilpath.sim.reference.predict_state`)."""
+        for every replan and refresh: :func:`~foilpath.sim.reference.predict_state`), with
+        the turn polar only while a Bézier plan (which the polar times) is flown: the
+        drift, Dubins and circle plans use the constant-speed model, and the drift
+        approach in wind above the airspeed is sensitive to the difference."""
         return predict_state(nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad,
                              nav.yaw_rate_rad_s, self.est.estimate(), self.fs.kinematics,
                              self.g.replanning.replan_lead_s,
-                             turn_dependent=self.fs.planner.turn_dependent_speed)
+                             turn_dependent=(self.fs.planner.turn_dependent_speed
+                                             and self.s.active.kind == PlanKind.BEZIER))
 
     def _trigger(self, nav: Nav) -> ReplanReason | None:
         """The replanning policy: why a new plan is wanted now, if at all."""

@@ -191,9 +191,9 @@ class GlideSettings:
         plan's altitudes are shifted back, so d_err compares true heights), m.
     """
 
-    control: bool = False
+    control: bool = True
     max_brake: float = 1.0
-    reserve_m: float = 0.0
+    reserve_m: float = 6.0
 
 
 _GROUPS = (("replanning", "", ReplanSettings), ("tracking", "", TrackingSettings),
@@ -273,6 +273,21 @@ class GuidanceSettings:
         return GuidanceSettings.from_flat(**{**self.flat(), **kw})
 
 
+SHARED_PLANNER = {"turn_dependent_speed": True}
+"""Planner model settings of both profiles: the identified turn polar V_h(ψ̇), V_z(ψ̇)
+(docs/vehicle.md) times and sinks the curves (a model of the vehicle, not a guidance
+rule).  Measured: docs/benchmarks.md ("bench-campaign")."""
+
+FOILPATH_GUIDANCE = {"profile": "foilpath"}
+"""What the ``foilpath`` profile sets beyond the dataclass defaults (which are its own:
+among them the glide-slope brake on the final approach with a 6 m energy reserve planned
+into every Bézier plan)."""
+
+FOILPATH_PLANNER = {"fap_distance_m": 30.0, **SHARED_PLANNER}
+"""The ``foilpath`` profile's planner: a 30 m final approach (the paper's 60 ft = 18.3 m
+leaves the glide-slope brake too short a leg to spend the reserve on)."""
+
+
 def profile_defaults(profile: str) -> tuple[dict, dict]:
     """Defaults of a guidance profile (module docstring).
 
@@ -288,12 +303,12 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
         :class:`~foilpath.guidance.plan.PlannerConfig` fields that differ from its defaults.
     """
     if profile == "foilpath":
-        return {"profile": "foilpath"}, {}
+        return (dict(FOILPATH_GUIDANCE), dict(FOILPATH_PLANNER))
     if profile == "paper":
         return ({"profile": "paper", "replan_period_s": 0.0, "min_replan_interval_s": 1.0,
                  "keep_bezier": False, "dubins_refresh": False,
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
-                 "flare_height_m": 0.0, "glide_control": False},
+                 "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
-                 "fap_aware_fallback": False})
+                 "fap_aware_fallback": False, **SHARED_PLANNER})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
