@@ -42,7 +42,15 @@ from .summary import (
     wind_frame_offsets,
 )
 
-_COLOURS = {"bezier": "tab:blue", "baseline": "tab:green"}
+_COLOURS = {"bezier": "tab:blue", "baseline": "tab:green",
+            "bezier, paper profile": "tab:orange"}
+
+
+def _result_label(res) -> str:
+    """Method and (when not the default) guidance profile of a flown campaign."""
+    prof = res.campaign.guidance_profile
+    return (res.guidance if prof == "foilpath" or res.guidance != "bezier"
+            else f"{res.guidance}, {prof} profile")
 
 
 def _m_to_ft(x):
@@ -113,7 +121,7 @@ def _marker_groups(colour: str) -> tuple:
 def _impact_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> None:
     tn, te = s.target_ne
     ok = [r for r in res.records if r.landed]
-    colour = _COLOURS.get(s.guidance, "tab:purple")
+    colour = _COLOURS.get(s.label, "tab:purple")
     for label, sel, marker, col in _marker_groups(colour):
         pts = np.array([(r.impact_east_m - te, r.impact_north_m - tn) for r in ok if sel(r)])
         if pts.size:
@@ -143,7 +151,7 @@ def _impact_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> 
     extra = f", {outside} outside the frame" if outside else ""
     if s.timed_out_runs:
         extra += f", {s.timed_out_runs} timed out (no impact, not shown)"
-    ax.set_title(f"{s.name} [{s.guidance}]: {len(ok)} impacts{extra}", fontsize=10)
+    ax.set_title(f"{s.name} [{s.label}]: {len(ok)} impacts{extra}", fontsize=10)
     # below the panel, so it never covers an impact
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
               framealpha=0.85)
@@ -152,7 +160,7 @@ def _impact_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> 
 def _wind_frame_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float) -> None:
     """Impacts in each run's wind frame: x cross-wind (right of downwind), y along-wind
     (downwind up), with the CEP circles and the along/cross bias."""
-    colour = _COLOURS.get(s.guidance, "tab:purple")
+    colour = _COLOURS.get(s.label, "tab:purple")
     outside = 0
     for label, sel, marker, col in _marker_groups(colour):
         along, cross = wind_frame_offsets([r for r in res.records if sel(r)], s.target_ne)
@@ -235,7 +243,7 @@ def miss_breakdown_figure(results: list[CampaignResult],
         for s in sums:
             labels += [g.label for g in s.miss_breakdown.groups(dim) if g.label not in labels]
         for j, (res, s, rs) in enumerate(zip(results, sums, landed)):
-            col = _COLOURS.get(s.guidance, "tab:purple")
+            col = _COLOURS.get(s.label, "tab:purple")
             v_ss = base_v_ss_mps(res.campaign)
             groups = {g.label: g for g in s.miss_breakdown.groups(dim)}
             jitter = np.random.default_rng(k)  # fixed: the figure is a function of the data
@@ -267,13 +275,13 @@ def miss_breakdown_figure(results: list[CampaignResult],
                                                " m/s)" if dim == "wind_fraction" else ""))
     handles = [Line2D([], [], color="k", lw=2, label="group median"),
                Line2D([], [], color="k", lw=1.2, ls="--", label="group P90")]
-    handles += [Line2D([], [], color=_COLOURS.get(s.guidance, "tab:purple"), lw=1, ls=":",
-                       label=f"{s.guidance}: CEP50 of all landed runs {s.cep50_m:.1f} m")
+    handles += [Line2D([], [], color=_COLOURS.get(s.label, "tab:purple"), lw=1, ls=":",
+                       label=f"{s.label}: CEP50 of all landed runs {s.cep50_m:.1f} m")
                 for s in sums]
-    handles += [Line2D([], [], color=_COLOURS.get(s.guidance, "tab:purple"), marker="o",
-                       ls="none", alpha=0.6, label=f"{s.guidance}: one dot per landed run")
+    handles += [Line2D([], [], color=_COLOURS.get(s.label, "tab:purple"), marker="o",
+                       ls="none", alpha=0.6, label=f"{s.label}: one dot per landed run")
                 for s in sums]
-    names = ", ".join(f"{s.name} [{s.guidance}] ({s.landed_runs} landed)" for s in sums)
+    names = ", ".join(f"{s.name} [{s.label}] ({s.landed_runs} landed)" for s in sums)
     fig.suptitle(f"miss breakdown: {names}", fontsize=11)
     notes = fig.add_subplot(2, 3, 6)
     notes.set_axis_off()
@@ -321,7 +329,7 @@ def plot_solve_times(results: list[CampaignResult], path: str | Path) -> Path:
     """Histogram of every planner call's solve time, log-spaced bins, to ``path`` (PNG)."""
     fig = Figure(figsize=(7.5, 4.5), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
-    series = [(res.guidance, np.array([t for r in res.records if r.ok
+    series = [(_result_label(res), np.array([t for r in res.records if r.ok
                                        for t in r.planner_times_s], dtype=float) * 1e3)
               for res in results]
     allt = np.concatenate([t for _, t in series]) if series else np.zeros(0)
@@ -344,7 +352,7 @@ def plot_solve_times(results: list[CampaignResult], path: str | Path) -> Path:
         ax.text(0.5, 0.5, "no planner calls", transform=ax.transAxes, ha="center")
     ax.set_xlabel("planner solve time per call (ms, log scale)")
     ax.set_ylabel("calls")
-    names = ", ".join(f"{r.campaign.name} [{r.guidance}]" for r in results)
+    names = ", ".join(f"{r.campaign.name} [{_result_label(r)}]" for r in results)
     ax.set_title(f"planner solve times: {names}", fontsize=10)
     ax.grid(True, alpha=0.3, which="both")
     return _save(fig, path)

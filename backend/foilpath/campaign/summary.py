@@ -491,6 +491,14 @@ class CampaignSummary:
     wall_time_s: float = 0.0
     executor: str = ""
     workers: int = 1
+    profile: str = "foilpath"
+
+    @property
+    def label(self) -> str:
+        """Method and (when not the default) guidance profile: ``bezier``, ``baseline``,
+        ``bezier, paper profile``."""
+        return (self.guidance if self.profile == "foilpath" or self.guidance != "bezier"
+                else f"{self.guidance}, {self.profile} profile")
     cep_interval: CepInterval = CepInterval()
     miss_breakdown: MissBreakdown = MissBreakdown()
     bias_along_wind_m: float = math.nan
@@ -527,6 +535,7 @@ class CampaignSummary:
         mpi = self.mean_point_of_impact_ne
         return {
             "schema_version": 1, "name": self.name, "guidance": self.guidance,
+            "profile": self.profile,
             "runs_requested": self.runs_requested, "runs": self.runs, "ok_runs": self.ok_runs,
             "landed_runs": self.landed_runs,
             "cancelled": self.cancelled,
@@ -587,6 +596,7 @@ def summarize(result: CampaignResult) -> CampaignSummary:
     along, cross = wind_frame_offsets(landed, (tgt.north_m, tgt.east_m))
     return CampaignSummary(
         name=result.campaign.name, guidance=result.guidance,
+        profile=result.campaign.guidance_profile,
         runs_requested=result.runs_requested, runs=len(recs),
         failures=tuple({"index": r.index, "seed": r.seed, "error": r.error}
                        for r in recs if not r.ok),
@@ -653,7 +663,7 @@ _ROWS = (
 def format_table(summaries: list[CampaignSummary], breakdown: bool = True) -> str:
     """Side-by-side text table of one or more summaries (one column per summary), then
     (``breakdown``) the miss breakdown of each (:func:`format_breakdown`)."""
-    head = [""] + [f"{s.name} [{s.guidance}]" for s in summaries]
+    head = [""] + [f"{s.name} [{s.label}]" for s in summaries]
     rows = [head] + [[label] + [_safe(f, s) for s in summaries] for label, f in _ROWS]
     text = _columns(rows)
     if breakdown:
@@ -671,7 +681,7 @@ def format_breakdown(s: CampaignSummary) -> str:
                          _m(g.median_m), _m(g.mean_m), _m(g.p90_m),
                          f"{_m(100 * g.into_wind_fraction, 0)} %"
                          if math.isfinite(g.into_wind_fraction) else "n/a"])
-    title = (f"miss breakdown: {s.name} [{s.guidance}], {s.landed_runs} landed runs "
+    title = (f"miss breakdown: {s.name} [{s.label}], {s.landed_runs} landed runs "
              f"(V_ss {_m(b.v_ss_mps, 2)} m/s)")
     return title + "\n" + _columns(rows, left=2)
 
@@ -699,13 +709,13 @@ def comparison(summaries: list[CampaignSummary]) -> dict:
     out = {}
     for s in summaries:
         j = s.to_json()
-        out[s.guidance] = {k: j[k] for k in keys}
-        out[s.guidance]["runs_with_fallback"] = j["fallback"]["runs_with_fallback"]
-        out[s.guidance]["failures"] = j["failures"]["count"]
-        out[s.guidance]["planner_median_s"] = j["planner_time"]["median_s"]
-        out[s.guidance]["cep50_ci95_m"] = j["cep50_ci95_m"]
-        out[s.guidance]["cep90_ci95_m"] = j["cep90_ci95_m"]
-        out[s.guidance]["impact_bias_wind_frame"] = {
+        out[s.label] = {k: j[k] for k in keys}
+        out[s.label]["runs_with_fallback"] = j["fallback"]["runs_with_fallback"]
+        out[s.label]["failures"] = j["failures"]["count"]
+        out[s.label]["planner_median_s"] = j["planner_time"]["median_s"]
+        out[s.label]["cep50_ci95_m"] = j["cep50_ci95_m"]
+        out[s.label]["cep90_ci95_m"] = j["cep90_ci95_m"]
+        out[s.label]["impact_bias_wind_frame"] = {
             k: j["impact_bias_wind_frame"][k] for k in ("along_wind_m", "cross_wind_m")}
     return out
 
@@ -804,4 +814,4 @@ def summary_document(results: list[CampaignResult],
             "guidance": "both" if {s.guidance for s in sums} == {"bezier", "baseline"}
             else ",".join(s.guidance for s in sums),
             "comparison": comparison(sums),
-            "methods": {s.guidance: s.to_json() for s in sums}, "campaign": campaign}
+            "methods": {s.label: s.to_json() for s in sums}, "campaign": campaign}
