@@ -177,7 +177,7 @@ def _wind_frame_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float)
         ax.annotate("", xy=(b_c, b_a), xytext=(0.0, 0.0),
                     arrowprops={"arrowstyle": "-|>", "lw": 1.8, "color": "m"})
         ax.plot([b_c], [b_a], marker="D", ms=6, color="m", ls="none",
-                label=f"mean: {b_a:+.1f} m along (+ downwind), {b_c:+.1f} m cross "
+                label=f"mean: {_fmt(b_a)} m along (+ downwind), {_fmt(b_c)} m cross "
                       "(+ right)")
     # which way the wind blows in this frame
     x0, y0, half = -0.8 * limit, 0.62 * limit, 0.12 * limit
@@ -195,14 +195,18 @@ def _wind_frame_panel(ax, res: CampaignResult, s: CampaignSummary, limit: float)
     ax.secondary_xaxis("top", functions=(_m_to_ft, _ft_to_m)).set_xlabel("cross (ft)")
     ax.secondary_yaxis("right", functions=(_m_to_ft, _ft_to_m)).set_ylabel("along (ft)")
     extra = f", {outside} outside the frame" if outside else ""
-    ax.set_title(f"in each run's wind frame ({s.bias_runs} runs with wind{extra}): bias "
-                 f"{_fmt(b_a)} m along, {_fmt(b_c)} m cross", fontsize=10)
+    ax.set_title(f"wind frame, {s.bias_runs} runs with wind{extra}\nbias {_fmt(b_a)} m "
+                 f"along, {_fmt(b_c)} m cross", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
               framealpha=0.85)
 
 
 def _fmt(x: float) -> str:
-    return f"{x:+.1f}" if math.isfinite(x) else "n/a"
+    """Signed, one decimal, never "-0.0"."""
+    if not math.isfinite(x):
+        return "n/a"
+    r = round(x, 1)
+    return f"{r + 0.0:+.1f}" if r != 0.0 else "0.0"
 
 
 def plot_miss_breakdown(results: list[CampaignResult], path: str | Path,
