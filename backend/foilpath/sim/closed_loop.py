@@ -534,15 +534,16 @@ class Flight:
 
     def _predict(self, nav: Nav) -> GuidanceState:
         """The state ``replan_lead_s`` ahead that a replan starts from (one prediction
-        for every replan and refresh: :func:`~foilpath.sim.reference.predict_state`), with
-        the turn polar only while a Bézier plan (which the polar times) is flown: the
-        drift, Dubins and circle plans use the constant-speed model, and the drift
-        approach in wind above the airspeed is sensitive to the difference."""
+        for every replan and refresh: :func:`~foilpath.sim.reference.predict_state`): the
+        exact arc (with the turn polar when the planner uses it) while a Bézier plan is
+        flown; under the drift, Dubins and circle plans (planned with constant speed) the
+        position moves on along the heading (measured: the drift approach in wind above
+        the airspeed is sensitive to the difference)."""
         return predict_state(nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad,
                              nav.yaw_rate_rad_s, self.est.estimate(), self.fs.kinematics,
                              self.g.replanning.replan_lead_s,
-                             turn_dependent=(self.fs.planner.turn_dependent_speed
-                                             and self.s.active.kind == PlanKind.BEZIER))
+                             turn_dependent=self.fs.planner.turn_dependent_speed,
+                             arc=self.s.active.kind == PlanKind.BEZIER)
 
     def _trigger(self, nav: Nav) -> ReplanReason | None:
         """The replanning policy: why a new plan is wanted now, if at all."""

@@ -128,17 +128,30 @@ class ActivePlan:
 
 def predict_state(north_m: float, east_m: float, altitude_m: float, heading_rad: float,
                   yaw_rate_rad_s: float, wind_ne, kin: KinematicParams,
-                  lead_s: float, turn_dependent: bool = False) -> GuidanceState:
+                  lead_s: float, turn_dependent: bool = False,
+                  arc: bool = True) -> GuidanceState:
     """The state ``lead_s`` ahead, from which a replan starts (Sec. II.D).
 
-    The planner's kinematic model (Eqs. 6-7) solved exactly over the lead
-    (:func:`foilpath.guidance.kinematics.step_exact`): an arc at the current yaw rate in
-    the current wind estimate, with the turn's extra sink k_yr |ψ̇| (``turn_dependent``:
-    the turn polar's V_h(ψ̇), V_z(ψ̇), as the planner uses it with
-    ``PlannerConfig.turn_dependent_speed``).  The altitude is kept above 0.1 m.
+    ``arc`` (the prediction under a Bézier plan): the planner's kinematic model
+    (Eqs. 6-7) solved exactly over the lead (:func:`foilpath.guidance.kinematics.step_exact`),
+    an arc at the current yaw rate in the current wind estimate with the turn's extra sink
+    k_yr |ψ̇| (``turn_dependent``: the turn polar's V_h(ψ̇), V_z(ψ̇), as the planner uses it
+    with ``PlannerConfig.turn_dependent_speed``).  ``arc=False`` (under the drift, Dubins
+    and circle plans): the position moves on along the current heading and only the
+    heading turns by ψ̇ · lead; measured on ``make bench-highwind`` (steady wind above the
+    airspeed), the exact arc turns the drift approach's replans onto a heading the
+    vehicle does not reach (max miss 68 m against 35 m).  The altitude is kept above
+    0.1 m; the heading is wrapped to (−π, π].
     """
+    w_n, w_e = float(wind_ne[0]), float(wind_ne[1])
+    if not arc:
+        v, vz, kyr = kin.v_ss_mps, kin.v_z_mps, kin.k_yr_m_per_rad
+        return GuidanceState(north_m + lead_s * (w_n + v * math.cos(heading_rad)),
+                             east_m + lead_s * (w_e + v * math.sin(heading_rad)),
+                             max(altitude_m - lead_s * (vz + kyr * abs(yaw_rate_rad_s)), 0.1),
+                             float(wrap_angle(heading_rad + yaw_rate_rad_s * lead_s)))
     x = step_exact((north_m, east_m, altitude_m, heading_rad),
-                   (yaw_rate_rad_s, float(wind_ne[0]), float(wind_ne[1]), 0.0), lead_s, kin,
+                   (yaw_rate_rad_s, w_n, w_e, 0.0), lead_s, kin,
                    turn_dependent=turn_dependent)
     return GuidanceState(float(x[0]), float(x[1]), max(float(x[2]), 0.1),
                          float(wrap_angle(x[3])))
