@@ -300,7 +300,7 @@ class SimulationResult:
     def plan_counts(self) -> tuple[Counter, Counter]:
         """(plans by kind, e.g. ``bezier1``; plans by reason)."""
         kinds = Counter(_kind(p.plan) for p in self.plans)
-        reasons = Counter(p.reason for p in self.plans)
+        reasons = Counter(str(p.reason) for p in self.plans)
         return kinds, reasons
 
     def summary(self) -> str:
@@ -320,7 +320,7 @@ class SimulationResult:
                      f"({fmt(self.miss_distance_m / 0.3048, 0)} ft), impact "
                      f"({fmt(self.impact_north_m)}, {fmt(self.impact_east_m)}) m, {land}, "
                      f"{fmt(self.flight_time_s)} s flight")
-        lines = [head + f", wall {fmt(self.wall_time_s, 2)} s"]
+        lines = [head + f", {self.profile} profile, wall {fmt(self.wall_time_s, 2)} s"]
         if self.plans:
             kinds, reasons = self.plan_counts()
             first, last = self.plans[0], self.plans[-1]
@@ -392,4 +392,4 @@ class SimulationResult:
 
 
 def _kind(plan: Plan) -> str:
-    return f"bezier{plan.n_curves}" if plan.kind == "bezier" else plan.kind
+    return f"bezier{plan.n_curves}" if plan.kind == "bezier" else str(plan.kind)
