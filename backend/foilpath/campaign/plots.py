@@ -36,6 +36,7 @@ from .summary import (
     BREAKDOWN_DIMENSIONS,
     BREAKDOWN_TITLES,
     CampaignSummary,
+    arm_label,
     base_v_ss_mps,
     breakdown_labels,
     summarize,
@@ -47,10 +48,7 @@ _COLOURS = {"bezier": "tab:blue", "baseline": "tab:green",
 
 
 def _result_label(res) -> str:
-    """Method and (when not the default) guidance profile of a flown campaign."""
-    prof = res.campaign.guidance_profile
-    return (res.guidance if prof == "foilpath" or res.guidance != "bezier"
-            else f"{res.guidance}, {prof} profile")
+    return arm_label(res.guidance, res.campaign.guidance_profile)
 
 
 def _m_to_ft(x):

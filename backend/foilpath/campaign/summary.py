@@ -495,10 +495,8 @@ class CampaignSummary:
 
     @property
     def label(self) -> str:
-        """Method and (when not the default) guidance profile: ``bezier``, ``baseline``,
-        ``bezier, paper profile``."""
-        return (self.guidance if self.profile == "foilpath" or self.guidance != "bezier"
-                else f"{self.guidance}, {self.profile} profile")
+        """:func:`arm_label` of this summary."""
+        return arm_label(self.guidance, self.profile)
     cep_interval: CepInterval = CepInterval()
     miss_breakdown: MissBreakdown = MissBreakdown()
     bias_along_wind_m: float = math.nan
@@ -575,6 +573,13 @@ class CampaignSummary:
                               "the downwind direction"},
             "miss_breakdown": self.miss_breakdown.to_json(),
         }
+
+
+def arm_label(guidance: str, profile: str) -> str:
+    """Method and (when not the default) guidance profile of a campaign arm: ``bezier``,
+    ``baseline``, ``bezier, paper profile`` (the profile only changes the Bézier loop)."""
+    return (guidance if profile == "foilpath" or guidance != "bezier"
+            else f"{guidance}, {profile} profile")
 
 
 def summarize(result: CampaignResult) -> CampaignSummary:
