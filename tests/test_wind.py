@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 
 from foilpath.environment.dryden import DrydenConfig, DrydenTurbulence
-from foilpath.environment.gusts import PaperGustConfig, PaperGusts, ou_coefficients
+from foilpath.environment.gusts import (
+    PaperGustConfig,
+    PaperGusts,
+    dryden_time_scales,
+    ou_coefficients,
+)
 from foilpath.environment.wind import (
     LayeredProfile,
     PowerLawProfile,
@@ -186,3 +191,43 @@ def test_zero_dt_reads_without_advancing():
     assert a == b and c != b
     with pytest.raises(ValueError):
         f.sample(0.04, 80.0, 8.6, -0.02)
+
+
+def test_dryden_time_scales_are_the_8785c_lengths_over_airspeed():
+    # MIL-F-8785C low altitude: L_u = L_v = h / (0.177 + 0.000823 h)^1.2, h in ft
+    # (../shared/reference/vehicle-and-wind.md); 500 ft at 7.56 m/s: 945.3 ft / V
+    h_ft = 500.0
+    l_ft = h_ft / (0.177 + 0.000823 * h_ft) ** 1.2
+    tm, tc = dryden_time_scales(h_ft * FT, 7.56)
+    assert tm == tc == pytest.approx(l_ft * FT / 7.56, rel=1e-12)
+    assert tm == pytest.approx(38.1, abs=0.1)
+    # clamped at 10 ft and at the airspeed floor
+    assert dryden_time_scales(0.0, 7.56) == dryden_time_scales(10 * FT, 7.56)
+    assert dryden_time_scales(30.0, 0.0) == dryden_time_scales(30.0, 1.0)
+
+
+@pytest.mark.parametrize("height_m", [6.1, 150.0])
+def test_paper_gust_dryden_time_scale(height_m):
+    # time_scale "dryden": the same exact OU step with tau = L_u(h)/V, so sigma holds at
+    # every height and the autocorrelation at lag tau(h) is exp(-1)
+    cfg = PaperGustConfig(time_scale="dryden")
+    g = PaperGusts(cfg, np.random.default_rng(5))
+    tau = dryden_time_scales(height_m, 7.56)[0]
+    dt = 0.1
+    n = int(round(2500 * tau / dt))
+    dm = np.empty(n)
+    for k in range(n):
+        dm[k] = g.dm
+        g.step(3.0, 0.0, height_m, 7.56, dt)
+    assert dm.std() == pytest.approx(4 * FT, rel=0.06)
+    lag = int(round(tau / dt))
+    rho = np.corrcoef(dm[:-lag], dm[lag:])[0, 1]
+    assert rho == pytest.approx(math.exp(-1.0), abs=0.05)
+
+
+def test_gust_spec_dryden_time_scale():
+    p = gust_config_from_spec({"model": "paper", "correlation_time_s": "dryden"})
+    assert p.time_scale == "dryden" and p.to_json()["time_scale"] == "dryden"
+    assert gust_config_from_spec({"kind": "paper", "tau_s": 3}).time_scale == "fixed"
+    with pytest.raises(ValueError, match="time_scale"):
+        PaperGustConfig(time_scale="slow")

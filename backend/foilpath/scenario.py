@@ -238,7 +238,9 @@ class GustSpec(_Model):
     w20_mps: float | None = Field(None, ge=0.0, le=60.0)
     sigma_speed_mps: float = Field(4 * 0.3048, ge=0.0, le=20.0)
     sigma_direction_deg: float = Field(30.0, ge=0.0, le=180.0)
-    correlation_time_s: float = Field(8.0, gt=0.0, le=600.0)
+    correlation_time_s: Annotated[float, Field(gt=0.0, le=600.0)] | Literal["dryden"] = Field(
+        8.0, description="paper gusts' correlation time, s, or \"dryden\": the low-altitude "
+        "Dryden times L_u(h)/V, L_v(h)/V at the height above the local ground")
 
 
 class ProfileSpec(_Model):

@@ -6,8 +6,11 @@ import math
 
 import numpy as np
 
+from foilpath.campaign.montecarlo import make_run_scenario
+from foilpath.campaign.spec import load_campaign, parse_campaign
 from foilpath.scenario import build, load_scenario, parse_scenario
 from foilpath.sim.closed_loop import GuidanceSettings, simulate
+from foilpath.sim.settings import profile_defaults
 
 
 def _flight(gusts: bool, seed: int = 1, **guidance):
@@ -80,3 +83,21 @@ def test_replans_start_from_the_state_one_second_ahead():
     # the rate still changes within that second, which costs up to ~3 m there
     assert np.median(gaps) < 0.5 and np.max(gaps) < 3.0
     assert np.min(unled) > 4.0  # the plan does not start at the position at planning time
+
+
+def test_kept_plans_are_spaced_like_replans():
+    """``keep_bezier`` (Sec. II.D: "a previous valid path may be kept"): a tracking-error
+    replan whose result is not flown still spaces the next one by
+    ``min_replan_interval_s``; before, the trigger fired again every step (a 0.02 s
+    comb of "kept plan" events) because the interval ran from the last plan flown only.
+    Run 5 of paper-flat, seed 2014, paper profile: its replans find no Bézier path."""
+    camp = load_campaign("paper-flat").with_overrides(seed=2014, profile="paper")
+    doc = camp.to_json()
+    doc["base"].setdefault("guidance", {})["keep_bezier"] = True
+    sc = make_run_scenario(parse_campaign(doc, "t"), 5, "bezier")
+    r = simulate(build(sc))
+    interval = profile_defaults("paper")[0]["min_replan_interval_s"]
+    kept = [e.t_s for e in r.events if e.kind == "kept plan"]
+    tries = sorted(kept + [p.t_s for p in r.plans if p.reason == "tracking error"])
+    assert len(kept) >= 2
+    assert np.all(np.diff(tries) >= interval - 1e-9)

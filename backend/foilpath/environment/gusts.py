@@ -26,6 +26,15 @@ The perturbed wind is ``(|W̄| + δm) (cos(χ̄ + δχ), sin(χ̄ + δχ))``, χ
 mean wind moves to.  δm is not clipped: when |W̄| + δm < 0 the vector points the other
 way (a gust reversing a light wind), which keeps the wind a continuous function of the
 state.  With a calm mean wind the reference direction is ``calm_direction_rad``.
+
+``time_scale="dryden"`` reads Sec. IV.B's "Dryden model" for the time scales too: the
+correlation times are then the low-altitude Dryden ones, τ_m = L_u(h) / V and
+τ_χ = L_v(h) / V (MIL-F-8785C, h the height above the local ground clamped to 10-1000 ft,
+V the airspeed; :func:`foilpath.environment.dryden.low_altitude_scales`), recomputed every
+step: ≈ 38 s at the paper's 500 ft hand-off, 20 s at 100 ft, 6 s at 20 ft for this
+vehicle.  The step is the same exact OU step with a = exp(−Δt/τ(h)), so the stationary σ
+still does not depend on Δt or h.  (Dryden's lateral filter is second order; the
+direction process keeps the first-order form with the lateral scale.)
 """
 
 from __future__ import annotations
@@ -37,7 +46,24 @@ import numpy as np
 
 from foilpath.units import FT
 
+from .dryden import low_altitude_scales
 from .normals import NormalStream
+
+TIME_SCALES = ("fixed", "dryden")
+"""``PaperGustConfig.time_scale`` values."""
+
+MIN_AIRSPEED_MPS = 1.0
+"""Airspeed floor of the Dryden time scales τ = L / V, m/s."""
+
+
+def dryden_time_scales(height_agl_m: float, airspeed_mps: float) -> tuple[float, float]:
+    """(τ_m, τ_χ) = (L_u / V, L_v / V) of MIL-F-8785C at ``height_agl_m``, s.
+
+    The lengths do not depend on the intensity; V is floored at ``MIN_AIRSPEED_MPS``.
+    """
+    sc = low_altitude_scales(height_agl_m, 1.0, "MIL-F-8785C")
+    v = max(airspeed_mps, MIN_AIRSPEED_MPS)
+    return sc.L_u_m / v, sc.L_v_m / v
 
 
 def ou_coefficients(dt: float, tau_s: float) -> tuple[float, float]:
@@ -64,6 +90,9 @@ class PaperGustConfig:
     calm_direction_rad : float
         Reference direction used when the mean wind is exactly zero, rad clockwise from
         north.
+    time_scale : {"fixed", "dryden"}
+        ``"fixed"``: the correlation times above.  ``"dryden"``: L_u(h) / V and
+        L_v(h) / V each step (module docstring); the two ``tau`` fields are then unused.
     """
 
     sigma_speed_mps: float = 4.0 * FT
@@ -71,8 +100,12 @@ class PaperGustConfig:
     tau_speed_s: float = 8.0
     tau_direction_s: float = 8.0
     calm_direction_rad: float = 0.0
+    time_scale: str = "fixed"
 
     def __post_init__(self) -> None:
+        if self.time_scale not in TIME_SCALES:
+            raise ValueError(f"time_scale must be one of {TIME_SCALES}, got "
+                             f"{self.time_scale!r}")
         for name in ("sigma_speed_mps", "sigma_direction_rad"):
             if not (0.0 <= getattr(self, name) < 1e3):
                 raise ValueError(f"{name} must be in [0, 1000), got {getattr(self, name)!r}")
@@ -84,7 +117,8 @@ class PaperGustConfig:
         return {"kind": "paper", "sigma_speed_mps": self.sigma_speed_mps,
                 "sigma_direction_deg": math.degrees(self.sigma_direction_rad),
                 "tau_speed_s": self.tau_speed_s, "tau_direction_s": self.tau_direction_s,
-                "calm_direction_deg": math.degrees(self.calm_direction_rad)}
+                "calm_direction_deg": math.degrees(self.calm_direction_rad),
+                "time_scale": self.time_scale}
 
 
 class PaperGusts:
@@ -113,13 +147,18 @@ class PaperGusts:
     def _normal(self) -> float:
         return self._draws()
 
-    def advance(self, dt: float) -> None:
-        """Advance both perturbations by ``dt`` s with the exact OU step."""
+    def advance(self, dt: float, taus: tuple[float, float] | None = None) -> None:
+        """Advance both perturbations by ``dt`` s with the exact OU step; ``taus``
+        (τ_m, τ_χ), s, overrides the configured correlation times for this step."""
         c = self.config
-        if dt != self._cache[0]:
-            self._cache = (dt, *ou_coefficients(dt, c.tau_speed_s),
-                           *ou_coefficients(dt, c.tau_direction_s))
-        _, am, bm, ad, bd = self._cache
+        if taus is not None:
+            am, bm = ou_coefficients(dt, taus[0])
+            ad, bd = ou_coefficients(dt, taus[1])
+        else:
+            if dt != self._cache[0]:
+                self._cache = (dt, *ou_coefficients(dt, c.tau_speed_s),
+                               *ou_coefficients(dt, c.tau_direction_s))
+            _, am, bm, ad, bd = self._cache
         self.dm = am * self.dm + bm * c.sigma_speed_mps * self._normal()
         self.dchi = ad * self.dchi + bd * c.sigma_direction_rad * self._normal()
 
@@ -132,7 +171,8 @@ class PaperGusts:
         w_n, w_e : float
             Mean wind at this altitude, m/s (direction the air moves to).
         altitude_m, airspeed_mps : float
-            Unused (accepted for the common gust-process interface), m and m/s.
+            Height above the local ground and airspeed, m and m/s: used only by
+            ``time_scale="dryden"`` (the common gust-process interface).
         dt : float
             Step, s.
 
@@ -147,5 +187,8 @@ class PaperGusts:
         a = chi + self.dchi
         d_n = m * math.cos(a) - w_n
         d_e = m * math.sin(a) - w_e
-        self.advance(dt)
+        if self.config.time_scale == "dryden":
+            self.advance(dt, dryden_time_scales(altitude_m, airspeed_mps))
+        else:
+            self.advance(dt)
         return d_n, d_e, 0.0

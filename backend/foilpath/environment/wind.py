@@ -231,8 +231,9 @@ def gust_config_from_spec(spec: dict | None) -> DrydenConfig | PaperGustConfig |
     ``{"kind": "dryden", "form": "MIL-F-8785C", "intensity": "moderate", "w20_mps": None,
     "vertical": True}``;
     ``{"kind": "paper", "sigma_speed_mps": 1.2192, "sigma_direction_deg": 30,
-    "tau_s": 8}`` (``tau_s`` sets both correlation times; ``tau_speed_s`` /
-    ``tau_direction_s`` set them one by one).
+    "tau_s": 8}`` (``tau_s`` sets both correlation times, or ``"dryden"`` for the
+    height-dependent Dryden ones; ``tau_speed_s`` / ``tau_direction_s`` set them one by
+    one).
 
     The scenario schema's gust dump is accepted as is: ``"model"`` for ``"kind"``,
     ``"correlation_time_s"`` for ``"tau_s"``; a value of None means "default"; the keys of
@@ -251,7 +252,7 @@ def gust_config_from_spec(spec: dict | None) -> DrydenConfig | PaperGustConfig |
         spec.setdefault("tau_s", spec.pop("correlation_time_s"))
     dryden_keys = {"form", "intensity", "w20_mps", "vertical", "min_airspeed_mps"}
     paper_keys = {"sigma_speed_mps", "sigma_direction_deg", "tau_s", "tau_speed_s",
-                  "tau_direction_s", "calm_direction_deg"}
+                  "tau_direction_s", "calm_direction_deg", "time_scale"}
     extra = set(spec) - dryden_keys - paper_keys
     if extra:
         raise ValueError(f"unexpected gust keys: {sorted(extra)}")
@@ -267,7 +268,11 @@ def gust_config_from_spec(spec: dict | None) -> DrydenConfig | PaperGustConfig |
             kw["sigma_direction_rad"] = math.radians(spec["sigma_direction_deg"])
         if "calm_direction_deg" in spec:
             kw["calm_direction_rad"] = math.radians(spec["calm_direction_deg"])
-        if "tau_s" in spec:
+        if "time_scale" in spec:
+            kw["time_scale"] = spec["time_scale"]
+        if spec.get("tau_s") == "dryden":
+            kw["time_scale"] = "dryden"
+        elif "tau_s" in spec:
             kw["tau_speed_s"] = kw["tau_direction_s"] = float(spec["tau_s"])
         for k in ("tau_speed_s", "tau_direction_s"):
             if k in spec:

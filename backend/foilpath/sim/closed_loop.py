@@ -258,9 +258,10 @@ class LoopState:
     bezier_planning_over : bool
         The Dubins fallback was entered: no Bézier replanning any more (Sec. II.D; with
         ``dubins_refresh`` the Dubins path is still re-solved).
-    last_replan, last_plan_made, last_retry : float
+    last_replan, last_plan_made, last_retry, last_kept : float
         Times of the last replan of any kind (periodic attempts that kept the plan
-        included), of the last plan made to be flown, and of the last circle retry, s.
+        included), of the last plan made to be flown, of the last circle retry, and of
+        the last tracking-error replan whose result was not flown (``keep_bezier``), s.
     planner_timed_out : bool
         A flown planner call stopped on its wall-clock cap.
     wind_lp : list
@@ -293,6 +294,7 @@ class LoopState:
     last_replan: float = 0.0
     last_plan_made: float = 0.0
     last_retry: float = 0.0
+    last_kept: float = -math.inf
     planner_timed_out: bool = False
     wind_lp: list = field(default_factory=lambda: [0.0, 0.0])
     ct_lp: float = 0.0
@@ -560,8 +562,10 @@ class Flight:
         d_max = (nav.altitude_m / self.h0) * rp.d_tol_m + rp.d_0_m  # Eq. 14
         # the minimum interval runs from the last plan made to be flown, not from the last
         # periodic attempt (attempts that keep the plan, every second, would otherwise
-        # hold the Eq. 14 trigger off for good)
-        if s.d_err > d_max and s.t - s.last_plan_made >= rp.min_replan_interval_s:
+        # hold the Eq. 14 trigger off for good); a tracking-error replan that kept the
+        # plan (keep_bezier) spaces the next one too
+        since = s.t - max(s.last_plan_made, s.last_kept)
+        if s.d_err > d_max and since >= rp.min_replan_interval_s:
             return ReplanReason.TRACKING_ERROR
         if (rp.replan_period_s > 0.0 and kind in _FLOWN_BY_PERIODIC
                 and s.t - s.last_replan >= rp.replan_period_s
@@ -642,6 +646,7 @@ class Flight:
             return
         if rp.keep_bezier and kind == PlanKind.BEZIER and newp.kind != PlanKind.BEZIER:
             # Sec. II.D: "if a previous valid path exists, it may be kept"
+            s.last_kept = s.t
             self._event(s.t, EventKind.KEPT_PLAN, f"{reason}: replan gave {newp.kind}; "
                         "the Bézier plan being flown is kept")
             return
