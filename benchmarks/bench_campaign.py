@@ -2,8 +2,10 @@
 baseline, over several master seeds, and executor scaling.
 
 1. ``paper-flat`` (Fowler & Rogers 2014 Sec. IV.B, 200 runs) flown, on the same draws, by
-   three arms: the ``foilpath`` profile, the ``paper`` profile (docs/guidance-profiles.md)
-   and the baseline spiral, for each master seed of ``--seeds`` (default 2014, 77, 78,
+   five arms: the ``foilpath`` profile, the ``paper`` profile (docs/guidance-profiles.md)
+   and the baseline spiral with the study's gusts read with an 8 s correlation time, and
+   both profiles again with the Dryden time scales (``fp-dryden``, ``pp-dryden``), for
+   each master seed of ``--seeds`` (default 2014, 77, 78,
    79), on a 2-worker local process pool.  Per seed and arm: CEP50 / CEP90 with their 95 %
    bootstrap intervals (m; paper: 31 ft = 9.4 m / 117 ft = 35.7 m), landings into the
    wind, runs that flew a fallback, planner time; then the mean over the seeds against the
@@ -39,7 +41,7 @@ import foilpath  # noqa: E402
 from foilpath.campaign.executors import DaskExecutor, LocalExecutor  # noqa: E402
 from foilpath.campaign.montecarlo import run_campaign  # noqa: E402
 from foilpath.campaign.report import write_report  # noqa: E402
-from foilpath.campaign.spec import load_campaign  # noqa: E402
+from foilpath.campaign.spec import load_campaign, parse_campaign  # noqa: E402
 from foilpath.campaign.summary import format_table, summarize  # noqa: E402
 from foilpath.units import FT  # noqa: E402
 
@@ -63,12 +65,18 @@ def _bar(desc: str, total: int):
     return bar, (lambda done, _total: bar.update(done - bar.n))
 
 
-ARMS = (("foilpath", "bezier", "foilpath"), ("paper", "bezier", "paper"),
-        ("baseline", "baseline", "foilpath"))
-"""(label, guidance method, guidance profile) of every arm."""
+ARMS = (("foilpath", "bezier", "foilpath", 8.0), ("paper", "bezier", "paper", 8.0),
+        ("baseline", "baseline", "foilpath", 8.0),
+        ("fp-dryden", "bezier", "foilpath", "dryden"),
+        ("pp-dryden", "bezier", "paper", "dryden"))
+"""(label, guidance method, guidance profile, gust correlation time) of every arm.  The
+study's gusts (Sec. IV.B: σ 4 ft/s and 30° from a Dryden model; no time scale given) are
+read with an 8 s correlation time (environment/gusts.py); the ``-dryden`` arms fly the
+same draws with the height-dependent Dryden times L_u(h)/V (≈ 38 s at hand-off, 6 s at
+20 ft): the sensitivity of both profiles to that reading."""
 
 TARGETS = {"paper": (PAPER_CEP50_FT * FT, PAPER_CEP90_FT * FT), "foilpath": (7.5, 25.0)}
-"""Issue 11's targets on the mean over the seeds: (CEP50, CEP90), m."""
+"""Issue 11's targets on the mean over the seeds, by profile: (CEP50, CEP90), m."""
 
 INTO_WIND_TARGET = 0.90
 
@@ -78,6 +86,13 @@ def _ci(s, name: str) -> str:
     if ci is None or not all(map(math.isfinite, ci)):
         return ""
     return f" [{ci[0]:.1f}, {ci[1]:.1f}]"
+
+
+def with_gust_time(campaign, tau):
+    """``campaign`` with its gusts' correlation time set to ``tau`` (s, or "dryden")."""
+    doc = campaign.to_json()
+    doc["dispersions"]["wind"]["gusts"]["correlation_time_s"] = tau
+    return parse_campaign(doc, campaign.name)
 
 
 def main(argv=None) -> int:
@@ -94,6 +109,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     base = load_campaign("paper-flat").with_overrides(runs=args.runs)
     arms = [a for a in ARMS if a[0] in args.arms]
+    profile_of = {a[0]: a[2] for a in ARMS}
 
     print(f"paper-flat: {args.runs} runs x master seeds {args.seeds}; arms "
           f"{[a[0] for a in arms]} on the same draws; local pool of {args.workers} workers; "
@@ -104,14 +120,15 @@ def main(argv=None) -> int:
     t_all = time.perf_counter()
     with LocalExecutor(args.workers) as ex:
         for seed in args.seeds:
-            for label, method, profile in arms:
-                camp = base.with_overrides(seed=seed, guidance=method, profile=profile)
+            for label, method, profile, tau in arms:
+                camp = with_gust_time(base, tau).with_overrides(seed=seed, guidance=method,
+                                                                profile=profile)
                 bar, prog = _bar(f"{label} seed {seed}", camp.runs)
                 res = run_campaign(camp, ex, progress=prog)
                 bar.close()
                 s = summarize(res)
                 by_arm[label].append(s)
-                if seed == args.seeds[0]:
+                if seed == args.seeds[0] and tau == 8.0:  # the report: the study's reading
                     first_results.append(res)
                 pt = s.planner_time
                 print(f"seed {seed:5d} {label:9s} CEP50 {s.cep50_m:5.1f} m{_ci(s, 'cep50'):14s}"
@@ -135,16 +152,18 @@ def main(argv=None) -> int:
         c90 = [s.cep90_m for s in sums]
         iw = sum(s.landed_into_wind_fraction for s in sums) / len(sums)
         m50, m90 = sum(c50) / len(c50), sum(c90) / len(c90)
-        tgt = TARGETS.get(label)
+        prof = profile_of[label]
+        tgt = TARGETS.get(prof) if label != "baseline" else None
         if tgt is None:
             verdict = "—"
         else:
             ok = m50 <= tgt[0] and m90 <= tgt[1]
-            ok_w = label != "foilpath" or iw >= INTO_WIND_TARGET
+            ok_w = prof != "foilpath" or iw >= INTO_WIND_TARGET
             verdict = (f"CEP50 ≤ {tgt[0]:.1f}, CEP90 ≤ {tgt[1]:.1f}"
                        + (f", into wind ≥ {100 * INTO_WIND_TARGET:.0f} %"
-                          if label == "foilpath" else "")
-                       + (": met" if ok and ok_w else ": NOT met"))
+                          if prof == "foilpath" else "")
+                       + (": met" if ok and ok_w else ": NOT met")
+                       + (" (Dryden-τ reading)" if label.endswith("-dryden") else ""))
         print(f"{label:9s} {' / '.join(f'{v:.1f}' for v in c50):>28s} {m50:6.1f}  "
               f"{' / '.join(f'{v:.1f}' for v in c90):>28s} {m90:6.1f}  {100 * iw:8.0f} %  "
               f"{verdict}")

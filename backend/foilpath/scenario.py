@@ -336,6 +336,7 @@ class GuidanceSpec(_Model):
     full_refresh_after_s: float | None = Field(None, ge=0.0, le=600.0)
     periodic_stop_before_fap_s: float | None = Field(None, ge=0.0, le=600.0)
     drift_switch_ratio: float | None = Field(None, ge=1.0, le=10.0)
+    plan_wind_filter_s: float | None = Field(None, ge=0.0, le=600.0)
     crab_compensation: bool | None = None
     crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
     crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)
@@ -350,6 +351,8 @@ class GuidanceSpec(_Model):
         "GlideSettings)"))
     glide_max_brake: float | None = Field(None, ge=0.0, le=1.0)
     glide_reserve_m: float | None = Field(None, ge=0.0, le=100.0)
+    glide_reserve_along_m: float | None = Field(None, ge=0.0, le=500.0)
+    glide_reserve_max_m: float | None = Field(None, ge=0.0, le=100.0)
 
 
 class EstimatorSpec(_Model):

@@ -83,3 +83,41 @@ def test_flight_stops_at_ground_contact_with_terrain():
     assert float(hf.height(r.impact_north_m, r.impact_east_m)) == pytest.approx(30.0)
     assert r.histories["altitude_m"][-1] >= 30.0 - 1.0
     assert r.miss_distance_m > 80.0
+
+
+def test_planning_wind_is_the_low_passed_estimate(monkeypatch):
+    """``plan_wind_filter_s``: every planner call gets the wind estimate through the
+    first-order low-pass x += (1 − e^(−Δt/T)) (ŵ − x), started at the hand-off estimate;
+    off (0), the estimate itself.  Paper gusts and the moving-average estimator, so the
+    estimate moves."""
+    import foilpath.sim.closed_loop as cl
+
+    doc = load_scenario("paper-nominal").to_json()
+    doc["wind"]["gusts"] = {"model": "paper"}
+    doc["estimator"] = {"kind": "moving-average"}
+    seen = []
+    real = cl.bezier_plan
+
+    def spy(state, target, w, *a, **k):
+        seen.append(tuple(float(v) for v in w))
+        return real(state, target, w, *a, **k)
+
+    monkeypatch.setattr(cl, "bezier_plan", spy)
+    for tf in (0.0, 8.0):
+        doc["guidance"]["plan_wind_filter_s"] = tf
+        seen.clear()
+        flight = cl.Flight(build(parse_scenario(doc)))
+        x = np.array(seen[0])  # the initial plan: the hand-off estimate
+        a = 1.0 - np.exp(-flight.dt / tf) if tf > 0 else 1.0
+        expected = []  # what the planner may be given at each step
+        n_calls = len(seen)
+        while flight.step() and flight.s.t < 15.0:
+            w = np.array(flight.est.estimate())
+            x = x + a * (w - x) if tf > 0 else w
+            expected.append(x.copy())
+            for c in seen[n_calls:]:  # calls made during this step
+                assert np.hypot(c[0] - x[0], c[1] - x[1]) < 1e-9
+            n_calls = len(seen)
+        assert n_calls >= 5
+        if tf > 0:  # not the raw estimate: the filter lags the gusts
+            assert abs(x[0] - w[0]) + abs(x[1] - w[1]) > 1e-3

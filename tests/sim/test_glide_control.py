@@ -59,3 +59,20 @@ def test_a_vehicle_that_arrives_high_lands_nearer_with_glide_control():
     assert on.miss_distance_m < 0.5 * off.miss_distance_m
     assert any(e.kind == EventKind.GLIDE_CONTROL for e in on.events)
     assert not any(e.kind == EventKind.GLIDE_CONTROL for e in off.events)
+
+
+def test_reserve_as_a_distance_along_the_final_approach():
+    """``reserve_along_m``: the height that buys d metres of straight glide over the
+    ground into a wind W is V_z d / (V − W) (Eqs. 6-7 on a straight leg), floored at
+    ``reserve_m`` and capped at ``reserve_max_m``; off, the constant ``reserve_m``."""
+    from foilpath.sim.settings import GlideSettings
+
+    v, vz = 7.56, 4.11
+    assert GlideSettings(reserve_m=6.0).reserve_height_m(v, vz, 5.0) == 6.0
+    g = GlideSettings(reserve_m=4.0, reserve_along_m=10.0, reserve_max_m=20.0)
+    assert g.reserve_height_m(v, vz, 0.0) == pytest.approx(max(4.0, 10.0 * vz / v))
+    assert g.reserve_height_m(v, vz, 4.0) == pytest.approx(10.0 * vz / (v - 4.0))
+    assert g.reserve_height_m(v, vz, 7.0) == 20.0  # capped (ground speed floor 0.25 V)
+    # more height for the same distance as the headwind grows
+    hs = [g.reserve_height_m(v, vz, w) for w in (1.0, 2.0, 3.0, 4.0, 5.0)]
+    assert np.all(np.diff(hs) > 0.0)

@@ -404,6 +404,10 @@ class Flight:
                 self.est.observe(0.0, (sol.v_north_mps, sol.v_east_mps) if sol
                                  else (v0[0], v0[1]),
                                  unwrap_near(sol.yaw_rad, psi_nav) if sol else psi_nav)
+        tf = self.g.replanning.plan_wind_filter_s
+        self.a_plan = 1.0 - math.exp(-self.dt / tf) if tf > 0.0 else 1.0
+        w0 = self.est.estimate()
+        self.wind_plan = [w0[0], w0[1]]  # the planner's (low-passed) wind, m/s
         first = self._solve(0.0, st0, ReplanReason.INITIAL, None)
         self._commit(0.0, first, ReplanReason.INITIAL)
         west = self.est.estimate()
@@ -428,15 +432,21 @@ class Flight:
         """A plan from ``state`` with the newest wind estimate (not yet logged); None when
         a quick periodic refresh found nothing better than the plan being flown."""
         fs = self.fs
-        west = self.est.estimate()
-        w_plan = (west[0], west[1])
+        if self.g.replanning.plan_wind_filter_s > 0.0:
+            w_plan = (self.wind_plan[0], self.wind_plan[1])
+        else:
+            west = self.est.estimate()
+            w_plan = (west[0], west[1])
         if self.g.method == "baseline":
             from ..guidance.baseline import plan_baseline
             p = plan_baseline(state, self.target, w_plan, fs.kinematics, fs.planner,
                               fs.terrain)
         else:
             t_call = time.perf_counter()
-            reserve = self.g.glide.reserve_m if self.polar is not None else 0.0
+            kin = fs.kinematics
+            reserve = (self.g.glide.reserve_height_m(kin.v_ss_mps, kin.v_z_mps,
+                                                     math.hypot(*w_plan))
+                       if self.polar is not None else 0.0)
             if reserve > 0.0:
                 # plan from `reserve` lower: the Bézier plan arrives that much high, for
                 # the glide control to spend on the final approach (GlideSettings)
@@ -510,6 +520,10 @@ class Flight:
         else:
             w = self.wind.sample(s.t, h_, self.v_air_trim, self.dt, height_agl_m=h_ - ground)
             self.est.update(s.t, (w.w_n, w.w_e), self.dt)
+            if self.a_plan < 1.0:
+                west = self.est.estimate()
+                self.wind_plan[0] += self.a_plan * (west[0] - self.wind_plan[0])
+                self.wind_plan[1] += self.a_plan * (west[1] - self.wind_plan[1])
         self._w = w
         v_nav = vel = None
         if self.nav is not None or self.est.uses_navigation:

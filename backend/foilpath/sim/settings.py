@@ -71,6 +71,12 @@ class ReplanSettings:
         only when the wind estimate exceeds this multiple of V_ss (a gust that takes the
         estimate just past V_ss keeps the Bézier plan; the Eq. 14 trigger still follows
         the planner's rule).
+    plan_wind_filter_s : float
+        The planner is given the wind estimate through a first-order low-pass of this
+        time constant: a plan is flown for tens of seconds, over which a gust decays
+        toward the mean wind, so the newest estimate (a 4 s average) over-weights the
+        gust of the moment.  The crab compensation keeps the unfiltered estimate.  0: the
+        estimate as is (the paper), s.
     keep_bezier : bool
         When a tracking-error replan finds no Bézier path, keep flying the Bézier plan
         instead of switching to the fallback (Sec. II.D allows either).
@@ -89,6 +95,7 @@ class ReplanSettings:
     full_refresh_after_s: float = 3.0
     periodic_stop_before_fap_s: float = 1.0
     drift_switch_ratio: float = 1.1
+    plan_wind_filter_s: float = 0.0
     keep_bezier: bool = False
     dubins_refresh: bool = True
 
@@ -189,11 +196,28 @@ class GlideSettings:
         it is, so they reach the target this much high: an energy reserve that the brakes
         spend on the final approach, and that a vehicle arriving low can give up (the
         plan's altitudes are shifted back, so d_err compares true heights), m.
+    reserve_along_m : float
+        The reserve is at least this *distance* along the final approach, converted to
+        height by the straight glide over the ground in the planning wind,
+        V_z · d / (V_ss − |W|) (the same height buys less distance into a strong wind),
+        and at most ``reserve_max_m``; 0 switches the distance form off, m.
+    reserve_max_m : float
+        Cap of the distance form's height, m.
     """
 
     control: bool = True
     max_brake: float = 1.0
     reserve_m: float = 6.0
+    reserve_along_m: float = 0.0
+    reserve_max_m: float = 20.0
+
+    def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
+        """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
+        if self.reserve_along_m <= 0.0:
+            return self.reserve_m
+        v_g = max(v_ss_mps - wind_mps, 0.25 * v_ss_mps)
+        return max(self.reserve_m, min(self.reserve_max_m,
+                                       self.reserve_along_m * v_z_mps / v_g))
 
 
 _GROUPS = (("replanning", "", ReplanSettings), ("tracking", "", TrackingSettings),
