@@ -30,7 +30,13 @@ def test_paper_nominal_lands_within_10_ft():
     assert r.plans[0].reason == "initial" and r.plans[0].plan.kind == "bezier"
     assert r.plans[0].plan.n_curves == 1
     assert not r.terrain_strike
-    # the 6DOF flight takes about as long as the kinematic plan predicted
+    # the 6DOF flight takes about as long as the kinematic plan predicted: flown without
+    # the glide-slope brake, whose energy reserve (planned from 12.8 m lower here, the
+    # height of 14 m of final approach into this wind) the plan's timeline leaves out
+    doc = load_scenario("paper-nominal").to_json()
+    doc["guidance"]["glide_control"] = False
+    r = simulate(build(parse_scenario(doc)))
+    assert r.miss_distance_m < 10 * FT
     assert r.flight_time_s == pytest.approx(r.plans[0].plan.path.t_s[-1], rel=0.05)
 
 

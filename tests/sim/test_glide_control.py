@@ -68,7 +68,7 @@ def test_reserve_as_a_distance_along_the_final_approach():
     from foilpath.sim.settings import GlideSettings
 
     v, vz = 7.56, 4.11
-    assert GlideSettings(reserve_m=6.0).reserve_height_m(v, vz, 5.0) == 6.0
+    assert GlideSettings(reserve_m=6.0, reserve_along_m=0.0).reserve_height_m(v, vz, 5.0) == 6.0
     g = GlideSettings(reserve_m=4.0, reserve_along_m=10.0, reserve_max_m=20.0)
     assert g.reserve_height_m(v, vz, 0.0) == pytest.approx(max(4.0, 10.0 * vz / v))
     assert g.reserve_height_m(v, vz, 4.0) == pytest.approx(10.0 * vz / (v - 4.0))

@@ -200,7 +200,9 @@ class GlideSettings:
         The reserve is at least this *distance* along the final approach, converted to
         height by the straight glide over the ground in the planning wind,
         V_z · d / (V_ss − |W|) (the same height buys less distance into a strong wind),
-        and at most ``reserve_max_m``; 0 switches the distance form off, m.
+        and at most ``reserve_max_m``; 0 switches the distance form off (the reserve is
+        then ``reserve_m``).  14 m: 7.6 m of height in calm air, 15 m at half the
+        airspeed, the 20 m cap above 0.7 V_ss (docs/benchmarks.md, bench-campaign), m.
     reserve_max_m : float
         Cap of the distance form's height, m.
     """
@@ -208,7 +210,7 @@ class GlideSettings:
     control: bool = True
     max_brake: float = 1.0
     reserve_m: float = 6.0
-    reserve_along_m: float = 0.0
+    reserve_along_m: float = 14.0
     reserve_max_m: float = 20.0
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
@@ -304,8 +306,8 @@ rule).  Measured: docs/benchmarks.md ("bench-campaign")."""
 
 FOILPATH_GUIDANCE = {"profile": "foilpath"}
 """What the ``foilpath`` profile sets beyond the dataclass defaults (which are its own:
-among them the glide-slope brake on the final approach with a 6 m energy reserve planned
-into every Bézier plan)."""
+among them the glide-slope brake on the final approach with an energy reserve planned
+into every Bézier plan: 14 m of final approach, 6-20 m of height)."""
 
 FOILPATH_PLANNER = {"fap_distance_m": 30.0, **SHARED_PLANNER}
 """The ``foilpath`` profile's planner: a 30 m final approach (the paper's 60 ft = 18.3 m
@@ -332,7 +334,8 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
         return ({"profile": "paper", "replan_period_s": 0.0, "min_replan_interval_s": 1.0,
                  "keep_bezier": False, "dubins_refresh": False,
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
-                 "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0},
+                 "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0,
+                 "glide_reserve_along_m": 0.0},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
                  "fap_aware_fallback": False, **SHARED_PLANNER})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
