@@ -195,7 +195,7 @@ def test_zero_dt_reads_without_advancing():
 
 def test_dryden_time_scales_are_the_8785c_lengths_over_airspeed():
     # MIL-F-8785C low altitude: L_u = L_v = h / (0.177 + 0.000823 h)^1.2, h in ft
-    # (../shared/reference/vehicle-and-wind.md); 500 ft at 7.56 m/s: 945.3 ft / V
+    # (MIL-HDBK-1797 / MIL-F-8785C, environment/dryden.py); 500 ft at 7.56 m/s: 945.3 ft / V
     h_ft = 500.0
     l_ft = h_ft / (0.177 + 0.000823 * h_ft) ** 1.2
     tm, tc = dryden_time_scales(h_ft * FT, 7.56)

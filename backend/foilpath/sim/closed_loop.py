@@ -429,8 +429,9 @@ class Flight:
 
     def _solve(self, t_now: float, state: GuidanceState, reason: ReplanReason,
                previous: Plan | None, quick: bool = False) -> Plan | None:
-        """A plan from ``state`` with the newest wind estimate (not yet logged); None when
-        a quick periodic refresh found nothing better than the plan being flown."""
+        """A plan from ``state`` in the planning wind (the newest estimate, low-passed
+        when ``plan_wind_filter_s`` > 0; not yet logged); None when a quick periodic
+        refresh found nothing better than the plan being flown."""
         fs = self.fs
         if self.g.replanning.plan_wind_filter_s > 0.0:
             w_plan = (self.wind_plan[0], self.wind_plan[1])
