@@ -91,6 +91,13 @@ _FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
 
 
+def _low_pass(x: list, w, a: float) -> None:
+    """One step of a first-order low-pass of a 2-vector, in place: x += a (w − x), with
+    a = 1 − exp(−Δt / T)."""
+    x[0] += a * (w[0] - x[0])
+    x[1] += a * (w[1] - x[1])
+
+
 @dataclass(frozen=True)
 class FlightSetup:
     """Everything one closed-loop flight needs, as core objects.
@@ -523,8 +530,7 @@ class Flight:
             self.est.update(s.t, (w.w_n, w.w_e), self.dt)
             if self.a_plan < 1.0:
                 west = self.est.estimate()
-                self.wind_plan[0] += self.a_plan * (west[0] - self.wind_plan[0])
-                self.wind_plan[1] += self.a_plan * (west[1] - self.wind_plan[1])
+                _low_pass(self.wind_plan, west, self.a_plan)
         self._w = w
         v_nav = vel = None
         if self.nav is not None or self.est.uses_navigation:
@@ -693,8 +699,7 @@ class Flight:
             s.active.corr = s.ct_lp
         if tk.crab_compensation:
             west = self.est.estimate()
-            s.wind_lp[0] += self.a_lp * (west[0] - s.wind_lp[0])
-            s.wind_lp[1] += self.a_lp * (west[1] - s.wind_lp[1])
+            _low_pass(s.wind_lp, west, self.a_lp)
             s.active.wind_now = (s.wind_lp[0], s.wind_lp[1])
             s.active.v_air = self.fs.kinematics.v_ss_mps
             if self.polar is not None and s.glide_ds > 0.0:
