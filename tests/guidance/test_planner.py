@@ -312,3 +312,42 @@ def test_tiers_follow_section_II_F_in_order():
                         p0.path.heading_rad[k])
     assert plan(st1, (0.0, 0.0), (1.5, -2.0), PARAMS, previous=p0).attempts[0].tier == \
         "warm-start"
+
+
+@pytest.mark.parametrize("frac", [0.0, 0.3, 0.6, 0.8, 0.95])
+def test_fap_time_sets_the_final_approach_length_by_the_headwind(frac):
+    """``fap_time_s``: the final approach lasts T at the into-wind ground speed V_ss − W,
+    L = clip(T (V_ss − W), FAP_MIN_M, fap_distance_m) (closed form of the wind triangle
+    flown straight into the wind); 0 keeps the paper's fixed 60 ft."""
+    from foilpath.guidance.plan import FAP_MIN_M
+    v = PARAMS.v_ss_mps
+    w = (frac * v, 0.0)  # to the north
+    st = GuidanceState(-150.0, 40.0, 150.0, 0.0)
+    cfg = PlannerConfig(fap_distance_m=30.0, fap_time_s=6.0)
+    prob = make_problem(st, (0.0, 0.0), w, PARAMS, cfg, None)
+    want = min(30.0, max(FAP_MIN_M, 6.0 * (v - frac * v)))
+    assert prob.fap_distance_m == pytest.approx(want)
+    if frac > 0.0:  # downwind (north) of the target
+        assert prob.fap == pytest.approx([want, 0.0])
+    paper = make_problem(st, (0.0, 0.0), w, PARAMS, PlannerConfig(), None)
+    assert paper.fap_distance_m == pytest.approx(60 * FT)
+    assert np.hypot(*paper.fap) == pytest.approx(60 * FT)
+
+
+def test_fap_time_plan_ends_on_the_short_final_in_a_strong_wind():
+    """In a 0.8 V_ss wind a fixed 30 m final approach alone takes 30 m / 1.5 m/s = 20 s
+    (82 m of height): from 40 m upwind of the target and 80 m up, heading downwind, no
+    path reaches that FAP (the best-effort Dubins path), while with ``fap_time_s`` = 6 s
+    the final approach is 6 s x 1.5 m/s = 9.1 m and a Bézier plan nulls the miss."""
+    v = PARAMS.v_ss_mps
+    w = (0.8 * v, 0.0)
+    st = GuidanceState(-40.0, 30.0, 80.0, 0.0)
+    fixed = plan(st, (0.0, 0.0), w, PARAMS, PlannerConfig(fap_distance_m=30.0))
+    assert fixed.kind == "dubins" and "no approach into the wind" in fixed.reason
+    p = plan(st, (0.0, 0.0), w, PARAMS, PlannerConfig(fap_distance_m=30.0, fap_time_s=6.0))
+    assert p.kind == "bezier"
+    assert p.final_approach_point == pytest.approx([6.0 * 0.2 * v, 0.0], abs=1e-6)
+    assert abs(p.predicted_miss_m) < PlannerConfig().z_r_m
+    # the path ends on the target after the straight final approach into the wind (south)
+    assert p.path.north_m[-1] == pytest.approx(0.0, abs=1e-6)
+    assert math.cos(p.path.heading_rad[-1]) == pytest.approx(-1.0, abs=1e-6)

@@ -101,3 +101,41 @@ def test_kept_plans_are_spaced_like_replans():
     tries = sorted(kept + [p.t_s for p in r.plans if p.reason == "tracking error"])
     assert len(kept) >= 2
     assert np.all(np.diff(tries) >= interval - 1e-9)
+
+
+def _shear_flight(resume: bool):
+    """A strong wind aloft that dies below 90 m: at hand-off (150 m up, 120 m downwind of
+    the target, heading into a 6.5 m/s wind) the Eq. 12 margin is negative (ground speed
+    1.06 m/s), below the shear (1 m/s) the target is well within reach."""
+    doc = {"schema_version": 1, "name": "shear", "terrain": {"builtin": "flat"},
+           "target": {"north_m": 0.0, "east_m": 0.0},
+           "handoff": {"north_m": -120.0, "east_m": 20.0, "altitude_m": 150.0,
+                       "heading_deg": 0.0},
+           "wind": {"speed_mps": 6.5, "from_deg": 0.0, "profile": {
+               "kind": "layers", "layers": [[0.0, 1.0, 0.0], [85.0, 1.0, 0.0],
+                                            [95.0, 6.5, 0.0], [1000.0, 6.5, 0.0]]}},
+           "guidance": {"dubins_resume": resume}, "simulation": {"seed": 1}}
+    return simulate(build(parse_scenario(doc)))
+
+
+def test_dubins_resume_returns_to_bezier_planning_when_the_target_comes_back_in_reach():
+    """``dubins_resume``: the paper ends planning on the Dubins path (Sec. II.D); with the
+    option each Dubins refresh first tries the Bézier planner, and once the vehicle is
+    below the shear a Bézier plan takes over and is replanned as usual.  Without it the
+    Dubins path (re-solved every second) is flown to the ground."""
+    off = _shear_flight(False)
+    assert off.plans[0].plan.kind == "dubins"
+    assert all(p.plan.kind == "dubins" for p in off.plans)
+    on = _shear_flight(True)
+    assert on.plans[0].plan.kind == "dubins"
+    exits = [i for i, p in enumerate(on.plans) if p.reason == "dubins exit"]
+    assert len(exits) == 1
+    ex = on.plans[exits[0]]
+    assert ex.plan.kind == "bezier" and on.plans[exits[0] - 1].plan.kind == "dubins"
+    h = on.histories
+    assert float(np.interp(ex.t_s, h["t_s"], h["altitude_m"])) < 95.0  # below the shear
+    later = on.plans[exits[0] + 1:]
+    assert later and all(p.plan.kind == "bezier" and p.reason != "dubins refresh"
+                         for p in later)
+    assert any(e.kind == "fallback exit" for e in on.events)
+    assert on.miss_distance_m < 2.0 < 10.0 < off.miss_distance_m

@@ -44,6 +44,24 @@ def test_brake_law_in_a_headwind_and_at_its_limits():
     assert glide_brake(-2.0, 10.0, 0.0, 0.0, polar, 0.8) == 0.8  # target behind
 
 
+@pytest.mark.parametrize("delta", [0.8, 0.9, 1.0])
+def test_brake_law_backs_onto_a_target_behind_in_a_headwind_above_the_braked_airspeed(
+        delta):
+    """A headwind W above the braked airspeed V_h(δ): the vehicle facing into it drifts
+    backwards at W − V_h(δ) over the ground, so a target ``dist`` < 0 behind it is met
+    from ``height`` by the δ with (V_h(δ) − W) / V_z(δ) = dist / height (the polar read
+    directly at δ, against the law's interpolation); a target behind that no brake reaches
+    (W below every V_h) still gets the full brake."""
+    polar = brake_polar(REFERENCE_VEHICLE)
+    t = trim(REFERENCE_VEHICLE, delta)
+    w = -(trim(REFERENCE_VEHICLE, 0.7).horizontal_speed_mps + 0.1)  # on the nose
+    height = 15.0
+    dist = height * (t.horizontal_speed_mps + w) / t.sink_rate_mps
+    assert dist < 0.0
+    assert glide_brake(dist, height, w, 0.0, polar, 1.0) == pytest.approx(delta, abs=0.01)
+    assert glide_brake(dist, height, -3.0, 0.0, polar, 0.9) == 0.9
+
+
 def test_a_vehicle_that_arrives_high_lands_nearer_with_glide_control():
     """The planner believes the vehicle sinks 8 % faster than it does (planner.kinematics),
     so it arrives high at the FAP and lands long; the glide control takes most of it out."""

@@ -29,6 +29,9 @@ PLAN_KINDS = tuple(k.value for k in PlanKind)
 """The values of :class:`PlanKind`."""
 
 
+FAP_MIN_M = 3.0
+"""Shortest final approach of ``PlannerConfig.fap_time_s``, m."""
+
 RATE_MARGIN = 1.05
 """κ: planned paths turn at most at ψ̇_max / κ (5 % of the yaw-rate authority left to the
 tracking controller); the default of ``PlannerConfig.yaw_rate_margin`` and the fallbacks'
@@ -79,7 +82,20 @@ class PlannerConfig:
     n_per_curve : int
         Arc-length samples per Bézier curve, N (paper: 50).
     fap_distance_m : float
-        Final approach point distance downwind of the target, m (paper: 60 ft).
+        Final approach point distance downwind of the target, m (paper: 60 ft); with
+        ``fap_time_s`` its upper bound.
+    drift_fallback_ratio : float
+        0 (the paper): with no Bézier path, the Dubins path (negative Eq. 12 margin, or
+        no path via the FAP).  > 0: in a planning wind of at least this fraction of
+        V_ss, the drift approach of :mod:`foilpath.guidance.high_wind` instead, whose
+        final leg into the wind is as long as the timing needs (a fixed FAP is out of
+        reach in a strong wind, where the final approach alone is slow).
+    fap_time_s : float
+        0 (the paper): the final approach is ``fap_distance_m`` long in every wind.
+        > 0: it is this long in time instead, L = clip(T (V_ss − W), FAP_MIN_M,
+        ``fap_distance_m``), m with W the planning wind.  A fixed length takes
+        L / (V_ss − W) to fly, which grows without bound as W nears V_ss (30 m in a
+        0.9 V_ss wind: 40 s, more than a 500 ft hand-off lasts), s.
     z_r_m : float
         Acceptance threshold on the predicted altitude miss, m (paper: 2 ft).
     k_m : float
@@ -155,6 +171,8 @@ class PlannerConfig:
 
     n_per_curve: int = 50
     fap_distance_m: float = 60 * 0.3048
+    fap_time_s: float = 0.0
+    drift_fallback_ratio: float = 0.0
     z_r_m: float = 2 * 0.3048
     k_m: float = 1e-3
     k_cp: float = 1e-3

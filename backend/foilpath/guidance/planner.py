@@ -31,7 +31,7 @@ from . import native
 from .fallback import altitude_margin, circle_fallback, dubins_fallback, into_wind_fallback
 from .fap_reach import REACH_SLACK_M, fap_reach
 from .high_wind import continuation_hint, drift_plan
-from .plan import Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
+from .plan import FAP_MIN_M, Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
 
 N_FINAL_APPROACH = 10
 """Samples on the straight final approach FAP → target."""
@@ -81,6 +81,8 @@ class PlanningProblem:
         r, the current 3-D distance to the target, m (scales the initial guesses, Sec. II.F).
     final_speed_mps, final_heading_rad : float
         Ground speed and heading on the final approach.
+    fap_distance_m : float
+        Length of the final approach, FAP to target, m (``PlannerConfig.fap_time_s``).
     high_wind : bool
         The wind is at or above V_ss (Sec. II.E; as ``fallback.planning_wind``).
     """
@@ -100,6 +102,7 @@ class PlanningProblem:
     params: KinematicParams
     config: PlannerConfig
     terrain: Heightfield
+    fap_distance_m: float
 
 
 def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
@@ -121,12 +124,11 @@ def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicPara
         rel = start - target
         nrm = float(np.hypot(*rel))
         down = rel / nrm if nrm > 1e-6 else bezier.unit(state.heading_rad)
-    if high:
-        fap = target - config.fap_distance_m * down
-        fa_speed = max(w_mag - v, 0.05 * v)
-    else:
-        fap = target + config.fap_distance_m * down
-        fa_speed = max(v - w_mag, 0.05 * v)
+    fa_speed = max(w_mag - v, 0.05 * v) if high else max(v - w_mag, 0.05 * v)
+    fa_len = config.fap_distance_m
+    if config.fap_time_s > 0.0:
+        fa_len = min(fa_len, max(FAP_MIN_M, config.fap_time_s * fa_speed))
+    fap = target - fa_len * down if high else target + fa_len * down
     fa_heading = math.atan2(-down[1], -down[0])
     g = v * bezier.unit(state.heading_rad) + wind
     gmag = float(np.hypot(*g))
@@ -135,7 +137,7 @@ def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicPara
     return PlanningProblem(start, target, fap, course, down, wind, float(state.altitude_m),
                            float(state.heading_rad), max(r, 1.0), fa_speed, fa_heading, high,
                            params, config,
-                           terrain if terrain is not None else _FLAT)
+                           terrain if terrain is not None else _FLAT, float(fa_len))
 
 
 class _Evaluator:
@@ -540,7 +542,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
             return False
         if not reach_box:
             reach_box.append(fap_reach(
-                state, prob.fap, prob.final_heading_rad, cfg.fap_distance_m,
+                state, prob.fap, prob.final_heading_rad, prob.fap_distance_m,
                 prob.final_speed_mps, prob.wind, params, slack_m=cfg.z_r_m + REACH_SLACK_M))
         return not reach_box[0].reachable
 
@@ -605,7 +607,16 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         fa_len = float(np.hypot(*(prob.target - prob.fap)))
         m_fap = altitude_margin(state, prob.fap, prob.wind, params)
         short_for_fap = m_fap - params.v_z_mps * fa_len / prob.final_speed_mps < 0.0
-    if no_fap_route():
+    w_mag = float(np.hypot(*wind_ne))
+    if (cfg.drift_fallback_ratio > 0.0 and w_mag > 1e-6
+            and w_mag >= cfg.drift_fallback_ratio * params.v_ss_mps
+            and (margin < 0.0 or short_for_fap or no_fap_route())):
+        fb = drift_plan(state, prob.target, wind_ne, params, cfg, terrain,
+                        hint=continuation_hint(previous, state))
+        cause = "negative altitude margin" if margin < 0.0 else "no path via the FAP"
+        why = (f"no Bézier path ({cause}); drift approach in a "
+               f"{w_mag / params.v_ss_mps:.2f} V_ss wind")
+    elif no_fap_route():
         rch = reach_box[0]
         rule = "closest" if cfg.best_effort == "closest" else "into_wind"
         fb = (dubins_fallback(state, prob.target, wind_ne, params, cfg, terrain)

@@ -203,15 +203,17 @@ def glide_brake(dist_m: float, height_m: float, wind_along_mps: float, wind_cros
     along the approach, positive behind; w_c across it), decreasing in δ_s on the
     reference polar; the δ_s with G = dist / height is interpolated, clipped to
     [0, ``max_brake``]: 0 when even the flattest glide falls short, ``max_brake`` when even
-    the steepest lands long or the target is already behind (dist ≤ 0).
+    the steepest lands long or the target is already behind (dist ≤ 0) and no brake
+    drifts back onto it (G > 0 at full brake; in a headwind stronger than the braked
+    airspeed G < 0 there, and a target behind is reached by backing onto it).
     """
-    if dist_m <= 0.0:
-        return max_brake
-    if height_m <= 0.1:
-        return 0.0
     ds, vh, vz = polar
     g = (np.sqrt(np.maximum(vh * vh - wind_cross_mps * wind_cross_mps, 0.0))
          + wind_along_mps) / vz
+    if dist_m <= 0.0 and not g[-1] < 0.0:
+        return max_brake  # the target is behind and no brake drifts back onto it
+    if height_m <= 0.1:
+        return 0.0
     req = dist_m / height_m
     # g decreases with δ_s: interpolate on the reversed arrays
     d = float(np.interp(req, g[::-1], ds[::-1]))
@@ -432,7 +434,8 @@ class Flight:
         self.events.append(Event(t, kind, detail))
 
     def _active(self, plan: Plan, t0: float) -> ActivePlan:
-        return ActivePlan(plan, t0, self.dt, cross_limit=self.g.tracking.crab_cross_limit)
+        return ActivePlan(plan, t0, self.dt, cross_limit=self.g.tracking.crab_cross_limit,
+                          glide_on_drift=self.g.glide.on_drift and self.polar is not None)
 
     def _solve(self, t_now: float, state: GuidanceState, reason: ReplanReason,
                previous: Plan | None, quick: bool = False) -> Plan | None:
@@ -462,7 +465,12 @@ class Flight:
                                                                 0.1))
                 p = bezier_plan(low, self.target, w_plan, fs.kinematics, fs.planner,
                                 fs.terrain, previous=previous, quick=quick)
-                if p is not None and p.kind == PlanKind.BEZIER:
+                if p is not None and (p.kind == PlanKind.BEZIER or (
+                        self.g.glide.on_drift and p.kind == PlanKind.DRIFT
+                        and p.extras.get("reaches_target")
+                        and math.hypot(*w_plan) < kin.v_ss_mps)):
+                    # (a drift approach slower than the wind spends its reserve on the
+                    # final leg too: braked, it backs into the wind; faster, it cannot)
                     shift = state.altitude_m - low.altitude_m
                     p = dataclasses.replace(p, path=dataclasses.replace(
                         p.path, altitude_m=np.asarray(p.path.altitude_m) + shift),
@@ -620,6 +628,22 @@ class Flight:
         self._commit(s.t, newp, ReplanReason.DUBINS_REFRESH, s.d_err)
         s.pending = self._active(newp, s.t + lead)
 
+    def _resume_bezier(self, nav: Nav) -> bool:
+        """``dubins_resume``: the Bézier planner from the predicted state while the Dubins
+        path is flown; True when it found a Bézier plan, which is then committed (planning
+        resumes: the plan is flown and replanned as any other Bézier plan)."""
+        s = self.s
+        newp = self._solve(s.t, self._predict(nav), ReplanReason.DUBINS_EXIT, None)
+        if newp is None or newp.kind != PlanKind.BEZIER:
+            return False
+        s.last_replan = s.last_plan_made = s.t
+        self._commit(s.t, newp, ReplanReason.DUBINS_EXIT, s.d_err)
+        self._event(s.t, EventKind.FALLBACK_EXIT, "Bézier path found")
+        s.bezier_planning_over = False
+        s.planner_timed_out = s.planner_timed_out or bool(newp.timed_out)
+        s.pending = self._active(newp, s.t + self.g.replanning.replan_lead_s)
+        return True
+
     def replan(self, nav: Nav) -> None:
         """Stage 3: switch to a pending plan that is due, d_err (Eq. 13), replanning."""
         s, rp = self.s, self.g.replanning
@@ -631,7 +655,8 @@ class Flight:
         if (s.bezier_planning_over and rp.dubins_refresh and s.pending is None
                 and s.active.kind == PlanKind.DUBINS
                 and s.t - s.last_replan >= rp.replan_period_s and high_enough):
-            self._refresh_dubins(nav)
+            if not (rp.dubins_resume and self._resume_bezier(nav)):
+                self._refresh_dubins(nav)
         if s.bezier_planning_over or s.pending is not None or not high_enough:
             return
         reason = self._trigger(nav)

@@ -113,6 +113,8 @@ class ReplanReason(StrEnum):
     """A Bézier retry while circling that found a path."""
     DUBINS_REFRESH = "dubins refresh"
     """The Dubins fallback re-solved from the predicted state."""
+    DUBINS_EXIT = "dubins exit"
+    """A Bézier plan found again while flying the Dubins fallback (``dubins_resume``)."""
 
 
 class EventKind(StrEnum):

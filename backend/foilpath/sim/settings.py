@@ -83,6 +83,12 @@ class ReplanSettings:
     dubins_refresh : bool
         Once on the Dubins fallback, re-solve it every ``replan_period_s`` from the
         predicted state with the newest wind estimate (the paper stops planning).
+    dubins_resume : bool
+        With ``dubins_refresh``: each refresh first runs the Bézier planner from the
+        predicted state, and a Bézier plan found there replaces the Dubins path and
+        planning resumes (Sec. II.D ends planning on the Dubins path; a headwind gust
+        that made the Eq. 12 margin negative passes, and the mean wind may bring the
+        target back within reach).
     """
 
     d_tol_m: float = 150 * 0.3048
@@ -98,6 +104,7 @@ class ReplanSettings:
     plan_wind_filter_s: float = 0.0
     keep_bezier: bool = False
     dubins_refresh: bool = True
+    dubins_resume: bool = False
 
 
 @dataclass(frozen=True)
@@ -205,6 +212,9 @@ class GlideSettings:
         airspeed, the 20 m cap above 0.7 V_ss (docs/benchmarks.md, bench-campaign), m.
     reserve_max_m : float
         Cap of the distance form's height, m.
+    on_drift : bool
+        Also on the final leg of a drift approach (``guidance.high_wind``) that reaches
+        the target: FAP (H4) to the target at ground contact.
     """
 
     control: bool = True
@@ -212,6 +222,7 @@ class GlideSettings:
     reserve_m: float = 6.0
     reserve_along_m: float = 14.0
     reserve_max_m: float = 20.0
+    on_drift: bool = False
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
@@ -332,7 +343,7 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
         return (dict(FOILPATH_GUIDANCE), dict(FOILPATH_PLANNER))
     if profile == "paper":
         return ({"profile": "paper", "replan_period_s": 0.0, "min_replan_interval_s": 1.0,
-                 "keep_bezier": False, "dubins_refresh": False,
+                 "keep_bezier": False, "dubins_refresh": False, "dubins_resume": False,
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
                  "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0,
                  "glide_reserve_along_m": 0.0},
