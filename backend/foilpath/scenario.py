@@ -282,7 +282,6 @@ class PlannerSpec(_Model):
     n_per_curve: int | None = Field(None, ge=5, le=500)
     fap_distance_m: float | None = Field(None, ge=0.0, le=2000.0)
     fap_time_s: float | None = Field(None, ge=0.0, le=600.0)
-    drift_fallback_ratio: float | None = Field(None, ge=0.0, le=10.0)
     z_r_m: float | None = Field(None, gt=0.0, le=100.0)
     k_m: float | None = Field(None, ge=0.0, le=10.0)
     k_cp: float | None = Field(None, ge=0.0, le=10.0)
@@ -356,7 +355,6 @@ class GuidanceSpec(_Model):
     glide_reserve_m: float | None = Field(None, ge=0.0, le=100.0)
     glide_reserve_along_m: float | None = Field(None, ge=0.0, le=500.0)
     glide_reserve_max_m: float | None = Field(None, ge=0.0, le=100.0)
-    glide_on_drift: bool | None = None
 
 
 class EstimatorSpec(_Model):

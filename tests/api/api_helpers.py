@@ -44,7 +44,7 @@ def write_geotiff(path, n: int = 40, spacing_deg: float = 0.0005, lat0: float = 
         ds.write(h, 1)
 
 
-def wait_campaign(client, cid: str, timeout_s: float = 60.0) -> dict:
+def wait_campaign(client, cid: str, timeout_s: float = 240.0) -> dict:
     t_end = time.monotonic() + timeout_s
     while True:
         st = client.get(f"/v1/campaigns/{cid}").json()

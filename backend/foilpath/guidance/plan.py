@@ -84,12 +84,6 @@ class PlannerConfig:
     fap_distance_m : float
         Final approach point distance downwind of the target, m (paper: 60 ft); with
         ``fap_time_s`` its upper bound.
-    drift_fallback_ratio : float
-        0 (the paper): with no Bézier path, the Dubins path (negative Eq. 12 margin, or
-        no path via the FAP).  > 0: in a planning wind of at least this fraction of
-        V_ss, the drift approach of :mod:`foilpath.guidance.high_wind` instead, whose
-        final leg into the wind is as long as the timing needs (a fixed FAP is out of
-        reach in a strong wind, where the final approach alone is slow).
     fap_time_s : float
         0 (the paper): the final approach is ``fap_distance_m`` long in every wind.
         > 0: it is this long in time instead, L = clip(T (V_ss − W), FAP_MIN_M,
@@ -172,7 +166,6 @@ class PlannerConfig:
     n_per_curve: int = 50
     fap_distance_m: float = 60 * 0.3048
     fap_time_s: float = 0.0
-    drift_fallback_ratio: float = 0.0
     z_r_m: float = 2 * 0.3048
     k_m: float = 1e-3
     k_cp: float = 1e-3

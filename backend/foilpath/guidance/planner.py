@@ -607,16 +607,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         fa_len = float(np.hypot(*(prob.target - prob.fap)))
         m_fap = altitude_margin(state, prob.fap, prob.wind, params)
         short_for_fap = m_fap - params.v_z_mps * fa_len / prob.final_speed_mps < 0.0
-    w_mag = float(np.hypot(*wind_ne))
-    if (cfg.drift_fallback_ratio > 0.0 and w_mag > 1e-6
-            and w_mag >= cfg.drift_fallback_ratio * params.v_ss_mps
-            and (margin < 0.0 or short_for_fap or no_fap_route())):
-        fb = drift_plan(state, prob.target, wind_ne, params, cfg, terrain,
-                        hint=continuation_hint(previous, state))
-        cause = "negative altitude margin" if margin < 0.0 else "no path via the FAP"
-        why = (f"no Bézier path ({cause}); drift approach in a "
-               f"{w_mag / params.v_ss_mps:.2f} V_ss wind")
-    elif no_fap_route():
+    if no_fap_route():
         rch = reach_box[0]
         rule = "closest" if cfg.best_effort == "closest" else "into_wind"
         fb = (dubins_fallback(state, prob.target, wind_ne, params, cfg, terrain)

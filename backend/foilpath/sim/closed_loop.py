@@ -434,8 +434,7 @@ class Flight:
         self.events.append(Event(t, kind, detail))
 
     def _active(self, plan: Plan, t0: float) -> ActivePlan:
-        return ActivePlan(plan, t0, self.dt, cross_limit=self.g.tracking.crab_cross_limit,
-                          glide_on_drift=self.g.glide.on_drift and self.polar is not None)
+        return ActivePlan(plan, t0, self.dt, cross_limit=self.g.tracking.crab_cross_limit)
 
     def _solve(self, t_now: float, state: GuidanceState, reason: ReplanReason,
                previous: Plan | None, quick: bool = False) -> Plan | None:
@@ -465,12 +464,7 @@ class Flight:
                                                                 0.1))
                 p = bezier_plan(low, self.target, w_plan, fs.kinematics, fs.planner,
                                 fs.terrain, previous=previous, quick=quick)
-                if p is not None and (p.kind == PlanKind.BEZIER or (
-                        self.g.glide.on_drift and p.kind == PlanKind.DRIFT
-                        and p.extras.get("reaches_target")
-                        and math.hypot(*w_plan) < kin.v_ss_mps)):
-                    # (a drift approach slower than the wind spends its reserve on the
-                    # final leg too: braked, it backs into the wind; faster, it cannot)
+                if p is not None and p.kind == PlanKind.BEZIER:
                     shift = state.altitude_m - low.altitude_m
                     p = dataclasses.replace(p, path=dataclasses.replace(
                         p.path, altitude_m=np.asarray(p.path.altitude_m) + shift),

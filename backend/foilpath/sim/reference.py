@@ -42,16 +42,13 @@ class ActivePlan:
     fap_time : float
         When the final approach begins (Bézier plans: the FAP sample; others: the end), s.
     final_dir : ndarray (2,) or None
-        Unit ground direction of a Bézier plan's final approach (FAP → target); with
-        ``glide_on_drift``, also of a drift approach's final leg that reaches the target
-        (its ``fap_time`` is then the start of that leg).
+        Unit ground direction of a Bézier plan's final approach (FAP → target).
     """
 
     __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
                  "wind_now", "v_air", "cross_limit", "final_dir")
 
-    def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95,
-                 glide_on_drift: bool = False):
+    def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95):
         self.plan = plan
         self.t0 = t0
         p = plan.path
@@ -77,15 +74,6 @@ class ActivePlan:
                           self.e[-1] - self.e[-N_FINAL_APPROACH]])
             nd = float(np.hypot(*d))
             if nd > 1e-6:
-                self.final_dir = d / nd
-        elif (glide_on_drift and plan.kind == PlanKind.DRIFT
-              and plan.extras.get("reaches_target") and self.t.size >= 2):
-            # the drift approach's final leg, FAP (H4) -> target, as the final approach
-            self.fap_time = float(self.t[-1]) - float(plan.extras.get("final_leg_s", 0.0))
-            fap = np.asarray(plan.final_approach_point, dtype=float)
-            d = np.array([self.n[-1] - fap[0], self.e[-1] - fap[1]])
-            nd = float(np.hypot(*d))
-            if nd > 1e-6 and self.fap_time < float(self.t[-1]):
                 self.final_dir = d / nd
         else:
             self.fap_time = float(self.t[-1])

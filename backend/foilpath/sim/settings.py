@@ -104,7 +104,7 @@ class ReplanSettings:
     plan_wind_filter_s: float = 0.0
     keep_bezier: bool = False
     dubins_refresh: bool = True
-    dubins_resume: bool = False
+    dubins_resume: bool = True
 
 
 @dataclass(frozen=True)
@@ -212,9 +212,6 @@ class GlideSettings:
         airspeed, the 20 m cap above 0.7 V_ss (docs/benchmarks.md, bench-campaign), m.
     reserve_max_m : float
         Cap of the distance form's height, m.
-    on_drift : bool
-        Also on the final leg of a drift approach (``guidance.high_wind``) that reaches
-        the target: FAP (H4) to the target at ground contact.
     """
 
     control: bool = True
@@ -222,7 +219,6 @@ class GlideSettings:
     reserve_m: float = 6.0
     reserve_along_m: float = 14.0
     reserve_max_m: float = 20.0
-    on_drift: bool = False
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
@@ -320,9 +316,11 @@ FOILPATH_GUIDANCE = {"profile": "foilpath"}
 among them the glide-slope brake on the final approach with an energy reserve planned
 into every Bézier plan: 14 m of final approach, 6-20 m of height)."""
 
-FOILPATH_PLANNER = {"fap_distance_m": 30.0, **SHARED_PLANNER}
-"""The ``foilpath`` profile's planner: a 30 m final approach (the paper's 60 ft = 18.3 m
-leaves the glide-slope brake too short a leg to spend the reserve on)."""
+FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 10.0, **SHARED_PLANNER}
+"""The ``foilpath`` profile's planner: a final approach of 10 s into the planning wind,
+at most 30 m (the paper's 60 ft = 18.3 m leaves the glide-slope brake too short a leg to
+spend the reserve on; a fixed 30 m takes 40 s in a 0.9 V_ss wind, more than a 500 ft
+hand-off lasts)."""
 
 
 def profile_defaults(profile: str) -> tuple[dict, dict]:
