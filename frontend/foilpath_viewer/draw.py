@@ -104,8 +104,8 @@ def frame_camera(camera, view: View, **kw) -> None:
     camera.look_at = tuple(look)
 
 
-LABELLED_REASONS = ("initial", "tracking error", "circle retry", "fallback entry",
-                    "fallback exit")
+LABELLED_REASONS = ("initial", "tracking error", "circle retry", "dubins exit",
+                    "fallback entry", "fallback exit")
 """Plans whose activation gets a text label (periodic refreshes only get a marker)."""
 
 

@@ -50,8 +50,8 @@ class RunRecord:
     it was planned from (the first sample of its path: the state predicted
     ``replan_lead_s`` ahead); empty / NaN when only the initial plan flew.
     ``last_event_replan_reason`` / ``last_event_replan_height_m``: the same for the last
-    flown replan that an event triggered (tracking error, circle retry: neither a
-    periodic refresh nor a Dubins refresh, which only re-solve the plan being flown).
+    flown replan that an event triggered (tracking error, circle retry, Dubins exit:
+    neither a periodic refresh nor a Dubins refresh, which only re-solve the plan being flown).
     ``planner_v_ss_mps`` is the run's planner airspeed V_ss, m/s (after the vehicle
     scatter).
     """

@@ -37,9 +37,10 @@ the wind speed as a fraction of the base scenario's planner V_ss
 (:data:`WIND_FRACTION_EDGES`), the kind of the last plan flown, fallback use (any circle or
 Dubins plan), the height above the target's ground that the last flown replan was
 planned from (:data:`REPLAN_HEIGHT_EDGES_M`; "none": only the initial plan flew), and the
-same height for the last flown replan that an event triggered (Eq. 14 tracking error or a
-circle retry; periodic and Dubins refreshes left out, since they only re-solve the plan
-being flown and happen every period down to the ground).  Each
+same height for the last flown replan that an event triggered (Eq. 14 tracking error, a
+circle retry or a Bézier plan found on the Dubins path; periodic and Dubins refreshes
+left out, since they only re-solve the plan being flown and happen every period down to
+the ground).  Each
 group gives its count, median, mean, P90 of the miss and the share of its runs (with wind
 near the ground) that landed into the wind.  :func:`wind_frame_offsets` projects each
 impact's offset from the target on the run's wind: ``along`` positive downwind (the
@@ -88,8 +89,8 @@ BREAKDOWN_DIMENSIONS = ("wind_fraction", "final_plan_kind", "fallback", "last_re
 BREAKDOWN_TITLES = {"wind_fraction": "wind / V_ss", "final_plan_kind": "plan kind at the end",
                     "fallback": "fallback flown", "last_replan_height": "last replan height",
                     "last_event_replan_height": "last event replan height"}
-"""Row / axis titles of the groupings (an *event* replan: tracking error or circle retry,
-not a periodic or Dubins refresh)."""
+"""Row / axis titles of the groupings (an *event* replan: tracking error, circle retry or
+Dubins exit, not a periodic or Dubins refresh)."""
 
 
 def percentile(values, p: float) -> float:
@@ -360,7 +361,8 @@ last_event_replan_height : tuple of MissGroup
                              "height above the target's ground the last flown replan was "
                              "planned from (none: only the initial plan flew); "
                              "last_event_replan_height: the same for the last flown replan "
-                             "triggered by an event (tracking error, circle retry; not a "
+                             "triggered by an event (tracking error, circle retry, Dubins "
+                             "exit; not a "
                              "periodic or Dubins refresh); p90_m: type-7 P90 of the miss"}
         for dim in BREAKDOWN_DIMENSIONS:
             doc[dim] = {g.label: g.to_json() for g in self.groups(dim)}
