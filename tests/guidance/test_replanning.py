@@ -139,3 +139,15 @@ def test_dubins_resume_returns_to_bezier_planning_when_the_target_comes_back_in_
                          for p in later)
     assert any(e.kind == "fallback exit" for e in on.events)
     assert on.miss_distance_m < 2.0 < 10.0 < off.miss_distance_m
+
+
+def test_dubins_resume_does_not_run_the_planner_while_the_target_is_out_of_reach():
+    """``dubins_resume`` skips the Bézier attempt while the Eq. 12 margin is below
+    −``RESUME_MARGIN_M`` (a path via the FAP is longer than Eq. 12's direct turn and
+    glide, so none can be accepted): above the shear the resuming flight calls the planner
+    only for its Dubins refreshes, so over the whole flight it makes fewer calls than the
+    flight without the option, which re-solves the Dubins path down to the ground (26
+    against 33; without the skip 40)."""
+    off, on = _shear_flight(False), _shear_flight(True)
+    assert any(p.reason == "dubins exit" for p in on.plans)
+    assert len(on.planner_solve_times_s) < len(off.planner_solve_times_s)

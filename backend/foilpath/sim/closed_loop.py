@@ -50,7 +50,7 @@ from ..environment.estimator import make_estimator
 from ..environment.sensors import NavSensors, SensorConfig, unwrap_near
 from ..environment.terrain import Heightfield, bilinear_height
 from ..environment.wind import SteadyWind, WindField
-from ..guidance.fallback import dubins_fallback, into_wind_fallback
+from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
 from ..guidance.plan import GuidanceState, Plan, PlanKind, PlannerConfig
 from ..guidance.planner import plan as bezier_plan
 from ..guidance.planner import warmup
@@ -86,6 +86,11 @@ __all__ = ["TERRAIN_STRIKE_HEIGHT_M", "Flight", "FlightSetup", "FlightUpdate",
 
 TERRAIN_STRIKE_HEIGHT_M = 5.0
 """Ground contact where the terrain is this much above the target's ground is a strike."""
+
+RESUME_MARGIN_M = 2.0
+"""``dubins_resume`` runs the Bézier planner only while the Eq. 12 margin is above
+−this, m (a Bézier plan is accepted at most z_r = 0.6 m low, and its path via the FAP is
+longer than Eq. 12's direct turn and glide)."""
 
 _FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
@@ -436,17 +441,21 @@ class Flight:
     def _active(self, plan: Plan, t0: float) -> ActivePlan:
         return ActivePlan(plan, t0, self.dt, cross_limit=self.g.tracking.crab_cross_limit)
 
+    def _plan_wind(self) -> tuple[float, float]:
+        """The planning wind: the newest estimate, low-passed when ``plan_wind_filter_s``
+        > 0, m/s."""
+        if self.g.replanning.plan_wind_filter_s > 0.0:
+            return (self.wind_plan[0], self.wind_plan[1])
+        west = self.est.estimate()
+        return (west[0], west[1])
+
     def _solve(self, t_now: float, state: GuidanceState, reason: ReplanReason,
                previous: Plan | None, quick: bool = False) -> Plan | None:
         """A plan from ``state`` in the planning wind (the newest estimate, low-passed
         when ``plan_wind_filter_s`` > 0; not yet logged); None when a quick periodic
         refresh found nothing better than the plan being flown."""
         fs = self.fs
-        if self.g.replanning.plan_wind_filter_s > 0.0:
-            w_plan = (self.wind_plan[0], self.wind_plan[1])
-        else:
-            west = self.est.estimate()
-            w_plan = (west[0], west[1])
+        w_plan = self._plan_wind()
         if self.g.method == "baseline":
             from ..guidance.baseline import plan_baseline
             p = plan_baseline(state, self.target, w_plan, fs.kinematics, fs.planner,
@@ -627,7 +636,13 @@ class Flight:
         path is flown; True when it found a Bézier plan, which is then committed (planning
         resumes: the plan is flown and replanned as any other Bézier plan)."""
         s = self.s
-        newp = self._solve(s.t, self._predict(nav), ReplanReason.DUBINS_EXIT, None)
+        pred = self._predict(nav)
+        if (altitude_margin(pred, self.target, self._plan_wind(), self.fs.kinematics)
+                < -RESUME_MARGIN_M):
+            # short of the target even on the direct turn and glide (Eq. 12): no Bézier
+            # path via the FAP can be accepted, so the planner is not run
+            return False
+        newp = self._solve(s.t, pred, ReplanReason.DUBINS_EXIT, None)
         if newp is None or newp.kind != PlanKind.BEZIER:
             return False
         s.last_replan = s.last_plan_made = s.t
