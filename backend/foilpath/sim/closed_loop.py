@@ -605,12 +605,12 @@ class Flight:
             return ReplanReason.PERIODIC
         return None
 
-    def _refresh_dubins(self, nav: Nav) -> None:
-        """The Dubins path re-solved from the predicted state with the newest estimate."""
+    def _refresh_dubins(self, pred: GuidanceState) -> None:
+        """The Dubins path re-solved from the predicted state ``pred`` with the newest
+        estimate."""
         s, fs = self.s, self.fs
         lead = self.g.replanning.replan_lead_s
         west = self.est.estimate()
-        pred = self._predict(nav)
         t_call = time.perf_counter()
         # a best-effort approach (reach_rule "fap") keeps its final-heading rule
         rule = s.active.plan.extras.get("best_effort")
@@ -631,12 +631,11 @@ class Flight:
         self._commit(s.t, newp, ReplanReason.DUBINS_REFRESH, s.d_err)
         s.pending = self._active(newp, s.t + lead)
 
-    def _resume_bezier(self, nav: Nav) -> bool:
-        """``dubins_resume``: the Bézier planner from the predicted state while the Dubins
-        path is flown; True when it found a Bézier plan, which is then committed (planning
-        resumes: the plan is flown and replanned as any other Bézier plan)."""
+    def _resume_bezier(self, pred: GuidanceState) -> bool:
+        """``dubins_resume``: the Bézier planner from the predicted state ``pred`` while the
+        Dubins path is flown; True when it found a Bézier plan, which is then committed
+        (planning resumes: the plan is flown and replanned as any other Bézier plan)."""
         s = self.s
-        pred = self._predict(nav)
         if (altitude_margin(pred, self.target, self._plan_wind(), self.fs.kinematics)
                 < -RESUME_MARGIN_M):
             # short of the target even on the direct turn and glide (Eq. 12): no Bézier
@@ -664,8 +663,9 @@ class Flight:
         if (s.bezier_planning_over and rp.dubins_refresh and s.pending is None
                 and s.active.kind == PlanKind.DUBINS
                 and s.t - s.last_replan >= rp.replan_period_s and high_enough):
-            if not (rp.dubins_resume and self._resume_bezier(nav)):
-                self._refresh_dubins(nav)
+            pred = self._predict(nav)  # one prediction for the attempt and the refresh
+            if not (rp.dubins_resume and self._resume_bezier(pred)):
+                self._refresh_dubins(pred)
         if s.bezier_planning_over or s.pending is not None or not high_enough:
             return
         reason = self._trigger(nav)
