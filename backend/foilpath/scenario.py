@@ -355,6 +355,10 @@ class GuidanceSpec(_Model):
     glide_reserve_m: float | None = Field(None, ge=0.0, le=100.0)
     glide_reserve_along_m: float | None = Field(None, ge=0.0, le=500.0)
     glide_reserve_max_m: float | None = Field(None, ge=0.0, le=100.0)
+    glide_steering_priority: bool | None = None
+    glide_energy_gain_per_m: float | None = Field(None, ge=0.0, le=10.0)
+    glide_energy_deadband_m: float | None = Field(None, ge=0.0, le=100.0)
+    glide_energy_max_brake: float | None = Field(None, ge=0.0, le=1.0)
 
 
 class EstimatorSpec(_Model):

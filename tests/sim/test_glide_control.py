@@ -94,3 +94,48 @@ def test_reserve_as_a_distance_along_the_final_approach():
     # more height for the same distance as the headwind grows
     hs = [g.reserve_height_m(v, vz, w) for w in (1.0, 2.0, 3.0, 4.0, 5.0)]
     assert np.all(np.diff(hs) > 0.0)
+
+
+def test_brake_commands_keep_the_turn_when_the_symmetric_brake_yields():
+    """Each brake is the turn's share plus δ_s, clipped at 1: with δ_s = 1 the clip
+    eats the whole turn (right − left = 0), with δ_s ≤ 1 − |δ_a| (steering priority)
+    right − left = δ_a exactly."""
+    from foilpath.sim.closed_loop import brake_commands
+
+    left, right = brake_commands(0.5, 1.0)
+    assert right - left == 0.0
+    for da in (-0.7, -0.2, 0.3, 0.6):
+        for ds in (0.0, 0.2, 1.0):
+            left, right = brake_commands(da, min(ds, 1.0 - abs(da)))
+            assert right - left == pytest.approx(da)
+            assert 0.0 <= left <= 1.0 and 0.0 <= right <= 1.0
+
+
+def _straight_plan(v=7.56, vz=4.11, t_end=20.0):
+    from foilpath.guidance.plan import Plan, PlanPath
+
+    t = np.linspace(0.0, t_end, 101)
+    path = PlanPath(t, v * t, np.zeros_like(t), 100.0 - vz * t, np.zeros_like(t))
+    return Plan(kind="drift", n_curves=0, control_points=np.zeros((0, 4, 2)),
+                final_approach_point=np.array([v * t_end, 0.0]), path=path,
+                predicted_miss_m=0.0, max_yaw_rate_rad_s=0.0,
+                min_terrain_clearance_m=np.inf, solve_time_s=0.0, evaluations=0)
+
+
+def test_height_above_the_nearest_plan_point_reads_a_lead_on_the_timeline():
+    """On a straight plan flown at V, sinking V_z: a vehicle Δt ahead of the timeline at
+    the timeline's height is V_z Δt high for where it is; on the timeline, 0; beyond the
+    search window (8 s ahead) the lead is not seen."""
+    from foilpath.sim.reference import ActivePlan
+
+    v, vz = 7.56, 4.11
+    a = ActivePlan(_straight_plan(v, vz), 0.0, 0.02)
+    t = 5.0
+    h_t = 100.0 - vz * t
+    assert a.height_above_nearest(t, v * t, 0.0, h_t) == pytest.approx(0.0, abs=1e-9)
+    for lead in (1.0, 2.6, 4.0):
+        got = a.height_above_nearest(t, v * (t + lead), 0.0, h_t)
+        assert got == pytest.approx(vz * lead, abs=vz * 0.2 / 2 + 1e-9)  # sample spacing
+    assert a.height_above_nearest(t, v * (t + 12.0), 0.0, h_t) == pytest.approx(vz * 8.0,
+                                                                               abs=0.5)
+    assert a.height_above_nearest(t, v * t, 0.0, h_t - 3.0) == pytest.approx(-3.0)

@@ -225,6 +225,17 @@ def glide_brake(dist_m: float, height_m: float, wind_along_mps: float, wind_cros
     return min(max(d, 0.0), max_brake)
 
 
+def brake_commands(delta_a: float, delta_s: float) -> tuple[float, float]:
+    """(left, right) brake commands in [0, 1] for the MPC's asymmetric command
+    ``delta_a`` (positive: right brake, a right turn) on top of the symmetric
+    ``delta_s``: each brake is the turn's share plus ``delta_s``, clipped at 1.  With
+    ``delta_s`` ≤ 1 − |δ_a| (``GlideSettings.steering_priority``) the clip never eats the
+    turn: right − left = δ_a exactly."""
+    left = -delta_a if delta_a < 0.0 else 0.0
+    right = delta_a if delta_a > 0.0 else 0.0
+    return min(1.0, left + delta_s), min(1.0, right + delta_s)
+
+
 def _controller(fit: VehicleFit, dt: float, g: GuidanceSettings) -> MPCController:
     """A fresh controller for one run (its own command-hold state); its gains (Eq. 20)
     are computed once per configuration and shared read-only (``control.mpc.mpc_gains``)."""
@@ -746,12 +757,13 @@ class Flight:
         s, fl = self.s, self.g.flare
         da = self.mpc.command(s.t, nav.yaw_rad, nav.yaw_rate_rad_s, s.active)
         cmd = self.cmd
-        cmd[0] = -da if da < 0.0 else 0.0
-        cmd[1] = da if da > 0.0 else 0.0
+        ds = 0.0
         if self.polar is not None:
-            ds = s.glide_ds = self._glide(nav)
-            cmd[0] = min(1.0, cmd[0] + ds)
-            cmd[1] = min(1.0, cmd[1] + ds)
+            ds = self._glide(nav)
+            if self.g.glide.steering_priority:
+                ds = min(ds, max(1.0 - abs(da), 0.0))
+            s.glide_ds = ds
+        cmd[0], cmd[1] = brake_commands(da, ds)
         if fl.height_m > 0.0 and (s.t_flare is not None or nav.height_m <= fl.height_m):
             if s.t_flare is None:
                 s.t_flare = s.t
@@ -770,9 +782,15 @@ class Flight:
 
     def _glide(self, nav: Nav) -> float:
         """Glide-slope control on a Bézier plan's final approach (``GlideSettings``)."""
-        s, a = self.s, self.s.active
-        if a.final_dir is None or s.t < a.fap_time:
+        s, a, gl = self.s, self.s.active, self.g.glide
+        if a.final_dir is None:
             return 0.0
+        if s.t < a.fap_time:
+            if gl.energy_gain_per_m <= 0.0:
+                return 0.0
+            dz = a.height_above_nearest(s.t, nav.north_m, nav.east_m, nav.altitude_m)
+            return min(max(gl.energy_gain_per_m * (dz - gl.energy_deadband_m), 0.0),
+                       gl.energy_max_brake)
         u = a.final_dir
         dist = ((self.target[0] - nav.north_m) * u[0] + (self.target[1] - nav.east_m) * u[1])
         w = self.est.estimate()

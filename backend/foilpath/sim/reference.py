@@ -118,6 +118,21 @@ class ActivePlan:
         ok = (np.hypot(vn, ve) > 1e-3) & np.isfinite(vg) & (high | (vg > 0.05 * v))
         return np.where(ok, base + wrap_angle(hdg - base), base + self.corr)
 
+    def height_above_nearest(self, t: float, n: float, e: float, h: float,
+                             back_s: float = 2.0, ahead_s: float = 8.0) -> float:
+        """Height above the plan at the plan sample nearest (n, e) among those timed
+        within [t − ``back_s``, t + ``ahead_s``], m: positive when the vehicle is high for
+        where it is (ahead of the plan's timeline, e.g. after cutting a turn, or above
+        it), whatever the time-indexed error of Eq. 13 says."""
+        i0 = int(np.searchsorted(self.t, t - back_s))
+        i1 = int(np.searchsorted(self.t, t + ahead_s, side="right"))
+        if i1 - i0 < 1:
+            return 0.0
+        dn = self.n[i0:i1] - n
+        de = self.e[i0:i1] - e
+        j = int(np.argmin(dn * dn + de * de))
+        return float(h - self.h[i0 + j])
+
     def d_err(self, t: float, n: float, e: float, h: float) -> float:
         """Eq. 13: distance from the desired position at time t, m."""
         dn = n - np.interp(t, self.t, self.n)

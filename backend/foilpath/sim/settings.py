@@ -212,6 +212,19 @@ class GlideSettings:
         airspeed, the 20 m cap above 0.7 V_ss (docs/benchmarks.md, bench-campaign), m.
     reserve_max_m : float
         Cap of the distance form's height, m.
+    steering_priority : bool
+        The symmetric deflection is at most 1 − |δ_a|, so the MPC's turn command is
+        never clipped away by the brakes (with both brakes at full the vehicle cannot
+        turn onto, or hold, its final approach).
+    energy_gain_per_m : float
+        Before the FAP of a Bézier plan, both brakes are pulled by this much per metre
+        the vehicle flies above the plan at the plan's point nearest to it (less
+        ``energy_deadband_m``, at most ``energy_max_brake``): a vehicle that cut a turn
+        and is ahead of the plan's timeline, so high for where it is, slows and steepens
+        its glide before the final approach instead of arriving there too high for the
+        glide-slope brake; 0: off, 1/m.
+    energy_deadband_m, energy_max_brake : float
+        The dead band (m) and the largest deflection (in [0, 1]) of that brake.
     """
 
     control: bool = True
@@ -219,6 +232,10 @@ class GlideSettings:
     reserve_m: float = 6.0
     reserve_along_m: float = 14.0
     reserve_max_m: float = 20.0
+    steering_priority: bool = False
+    energy_gain_per_m: float = 0.0
+    energy_deadband_m: float = 1.0
+    energy_max_brake: float = 0.5
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
