@@ -3,6 +3,8 @@ against the plant's trimmed polar, and its effect in closed loop."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -139,3 +141,32 @@ def test_height_above_the_nearest_plan_point_reads_a_lead_on_the_timeline():
     assert a.height_above_nearest(t, v * (t + 12.0), 0.0, h_t) == pytest.approx(vz * 8.0,
                                                                                abs=0.5)
     assert a.height_above_nearest(t, v * t, 0.0, h_t - 3.0) == pytest.approx(-3.0)
+
+
+def test_energy_brake_takes_out_the_height_a_cut_turn_leaves_at_the_fap():
+    """Four ``paper-flat`` draws (seed 2014; gusts, moving-average estimator) in which
+    the vehicle cuts its last turn (the MPC's 1.4 s preturn), gets seconds ahead of the
+    plan's timeline and, without the energy brake, reaches the FAP so high for the
+    distance left that the glide-slope brake saturates and it lands long (measured:
+    17-19 m for two of them).  With the brake before the FAP (``energy_gain_per_m``) the
+    glide needed at the FAP (distance to go over height) is flatter, and the misses
+    smaller on average; steering priority in both arms."""
+    from foilpath.campaign.montecarlo import make_run_scenario
+    from foilpath.campaign.spec import load_campaign, parse_campaign
+
+    doc = load_campaign("paper-flat").with_overrides(seed=2014).to_json()
+    out = {}
+    for gain in (0.0, 0.1):
+        doc["base"].setdefault("guidance", {}).update(
+            {"glide_steering_priority": True, "glide_energy_gain_per_m": gain})
+        camp = parse_campaign(doc, "energy")
+        misses, ratios = [], []
+        for i in (4, 6, 23, 39):
+            r = simulate(build(make_run_scenario(camp, i, "bezier")))
+            misses.append(r.miss_distance_m)
+            ev = next(e for e in r.events if e.kind == EventKind.GLIDE_CONTROL)
+            m = re.search(r"([-\d.]+) m to go from ([-\d.]+) m", ev.detail)
+            ratios.append(float(m.group(1)) / float(m.group(2)))
+        out[gain] = (np.mean(misses), np.mean(ratios))
+    assert out[0.1][0] < 0.8 * out[0.0][0]
+    assert out[0.1][1] > out[0.0][1]

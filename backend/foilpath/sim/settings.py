@@ -232,8 +232,8 @@ class GlideSettings:
     reserve_m: float = 6.0
     reserve_along_m: float = 14.0
     reserve_max_m: float = 20.0
-    steering_priority: bool = False
-    energy_gain_per_m: float = 0.0
+    steering_priority: bool = True
+    energy_gain_per_m: float = 0.1
     energy_deadband_m: float = 1.0
     energy_max_brake: float = 0.5
 
@@ -331,7 +331,8 @@ rule).  Measured: docs/benchmarks.md ("bench-campaign")."""
 FOILPATH_GUIDANCE = {"profile": "foilpath"}
 """What the ``foilpath`` profile sets beyond the dataclass defaults (which are its own:
 among them the glide-slope brake on the final approach with an energy reserve planned
-into every Bézier plan: 14 m of final approach, 6-20 m of height)."""
+into every Bézier plan: 14 m of final approach, 6-20 m of height; the energy brake
+before the FAP, 0.1 per metre above the plan; steering priority over both brakes)."""
 
 FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 10.0, **SHARED_PLANNER}
 """The ``foilpath`` profile's planner: a final approach of 10 s into the planning wind,
