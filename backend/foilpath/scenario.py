@@ -338,6 +338,7 @@ class GuidanceSpec(_Model):
     periodic_stop_before_fap_s: float | None = Field(None, ge=0.0, le=600.0)
     drift_switch_ratio: float | None = Field(None, ge=1.0, le=10.0)
     plan_wind_filter_s: float | None = Field(None, ge=0.0, le=600.0)
+    approach_wind_filter_s: float | None = Field(None, ge=0.0, le=600.0)
     crab_compensation: bool | None = None
     crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
     crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)

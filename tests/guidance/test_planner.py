@@ -351,3 +351,32 @@ def test_fap_time_plan_ends_on_the_short_final_in_a_strong_wind():
     # the path ends on the target after the straight final approach into the wind (south)
     assert p.path.north_m[-1] == pytest.approx(0.0, abs=1e-6)
     assert math.cos(p.path.heading_rad[-1]) == pytest.approx(-1.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("ang_deg", [0.0, 25.0, -40.0, 70.0])
+def test_approach_wind_lays_the_final_approach_and_crabs_through_the_cross_wind(ang_deg):
+    """``approach_ne``: the FAP lies down the approach wind's direction, the planning wind
+    keeps the kinematics, and the final approach's ground speed is the crab's of the
+    wind triangle (closed form: √(V² − c²) + t, c and t the planning wind's components
+    across and along the course FAP → target); along the wind itself it is V − W."""
+    v = PARAMS.v_ss_mps
+    w = np.array([3.0, 0.0])  # to the north
+    a = math.radians(ang_deg)
+    app = 0.7 * np.array([math.cos(a), math.sin(a)])  # a weaker wind of another direction
+    st = GuidanceState(-150.0, 40.0, 150.0, 0.0)
+    cfg = PlannerConfig(fap_distance_m=30.0, fap_time_s=4.0)
+    prob = make_problem(st, (0.0, 0.0), tuple(w), PARAMS, cfg, None, approach_ne=tuple(app))
+    down = app / np.hypot(*app)
+    course = -down
+    cross = w[0] * course[1] - w[1] * course[0]
+    speed = math.sqrt(v * v - cross * cross) + float(w @ course)
+    assert prob.downwind_unit == pytest.approx(down)
+    assert prob.final_speed_mps == pytest.approx(speed)
+    assert prob.fap == pytest.approx(down * min(30.0, 4.0 * speed))
+    assert prob.wind == pytest.approx(w)
+    if ang_deg == 0.0:
+        assert prob.final_speed_mps == pytest.approx(v - 3.0)
+    plain = make_problem(st, (0.0, 0.0), tuple(w), PARAMS, cfg, None)
+    assert plain.downwind_unit == pytest.approx([1.0, 0.0])
+    calm = make_problem(st, (0.0, 0.0), tuple(w), PARAMS, cfg, None, approach_ne=(0.0, 0.0))
+    assert calm.downwind_unit == pytest.approx(plain.downwind_unit)

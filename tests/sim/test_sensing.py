@@ -163,9 +163,13 @@ def test_guidance_reads_the_sensed_state(sensed_flight):
 
 def test_flare_lowers_touchdown_speeds_in_steady_wind():
     # reference vehicle, paper-nominal (steady 10 ft/s wind): brakes fully pulled 3 m
-    # above the ground trade the descent rate and the ground speed for a lift transient
-    plain = simulate(build(parse_scenario(nominal_doc())))
-    flare = simulate(build(parse_scenario(nominal_doc(guidance={"flare_height_m": 3.0}))))
+    # above the ground trade the descent rate and the ground speed for a lift transient.
+    # The glide-slope brake is off in both flights (it lands with the brakes partly
+    # pulled, spending its reserve), so the flare is the only difference.
+    off = {"glide_control": False}
+    plain = simulate(build(parse_scenario(nominal_doc(guidance=off))))
+    flare = simulate(build(parse_scenario(nominal_doc(guidance={**off,
+                                                               "flare_height_m": 3.0}))))
     assert math.isnan(plain.flare_start_s)
     ev = [e for e in flare.events if e.kind == "flare"]
     assert len(ev) == 1 and ev[0].t_s == flare.flare_start_s

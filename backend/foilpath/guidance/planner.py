@@ -106,8 +106,15 @@ class PlanningProblem:
 
 
 def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
-                 config: PlannerConfig, terrain: Heightfield | None) -> PlanningProblem:
-    """Set up the FAP, planning wind and final approach (Sec. II.B, II.E)."""
+                 config: PlannerConfig, terrain: Heightfield | None,
+                 approach_ne=None) -> PlanningProblem:
+    """Set up the FAP, planning wind and final approach (Sec. II.B, II.E).
+
+    ``approach_ne`` (m/s, optional): the final approach is laid into this wind's
+    direction instead of ``wind_ne``'s (e.g. a long average of the estimate, the better
+    guess of the wind at touchdown), its ground speed then that of a crab through the
+    planning wind's cross component; ignored above V_ss and when near zero.
+    """
     start = np.array([state.north_m, state.east_m], dtype=float)
     target = np.asarray(target_ne, dtype=float).reshape(2)
     w_true = np.asarray(wind_ne, dtype=float).reshape(2)
@@ -125,6 +132,14 @@ def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicPara
         nrm = float(np.hypot(*rel))
         down = rel / nrm if nrm > 1e-6 else bezier.unit(state.heading_rad)
     fa_speed = max(w_mag - v, 0.05 * v) if high else max(v - w_mag, 0.05 * v)
+    if approach_ne is not None and not high:
+        app = np.asarray(approach_ne, dtype=float).reshape(2)
+        a_mag = float(np.hypot(*app))
+        if math.isfinite(a_mag) and a_mag > APPROACH_MIN_MPS:
+            down = app / a_mag
+            along = float(w_true @ down)  # tail component is -along on the final
+            cross = float(w_true[0] * down[1] - w_true[1] * down[0])
+            fa_speed = max(math.sqrt(max(v * v - cross * cross, 0.0)) - along, 0.05 * v)
     fa_len = config.fap_distance_m
     if config.fap_time_s > 0.0:
         fa_len = min(fa_len, max(FAP_MIN_M, config.fap_time_s * fa_speed))
@@ -138,6 +153,10 @@ def make_problem(state: GuidanceState, target_ne, wind_ne, params: KinematicPara
                            float(state.heading_rad), max(r, 1.0), fa_speed, fa_heading, high,
                            params, config,
                            terrain if terrain is not None else _FLAT, float(fa_len))
+
+
+APPROACH_MIN_MPS = 0.05
+"""Below this an ``approach_ne`` of :func:`make_problem` gives no direction, m/s."""
 
 
 class _Evaluator:
@@ -473,7 +492,7 @@ def _bezier_plan(prob: PlanningProblem, ev: _Evaluator, x: np.ndarray) -> Plan:
 def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
          config: PlannerConfig | None = None, terrain: Heightfield | None = None,
          previous: Plan | None = None, quick: bool = False,
-         use_native: bool | None = None) -> Plan | None:
+         use_native: bool | None = None, approach_wind_ne=None) -> Plan | None:
     """Plan a terminal-guidance path (Fowler & Rogers 2014, Fig. 8).
 
     Parameters
@@ -500,6 +519,9 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         C API is bound, False NLopt's Python wrapper (same plans; ``make bench-plan``
         times both).  A per-call argument, not a module setting, so threads that plan at
         once do not share it.
+    approach_wind_ne : array_like (2,), optional
+        The final approach is laid into this wind's direction (m/s) instead of
+        ``wind_ne``'s (:func:`make_problem`).
 
     Returns
     -------
@@ -518,7 +540,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     warmup()
     t_start = time.perf_counter()
     deadline = t_start + cfg.total_time_cap_s
-    prob = make_problem(state, target_ne, wind_ne, params, cfg, terrain)
+    prob = make_problem(state, target_ne, wind_ne, params, cfg, terrain, approach_wind_ne)
     if prob.high_wind and cfg.high_wind_mode == "drift":
         # wind above V_ss: the drift approach in the wind as estimated (quick or not)
         p = drift_plan(state, prob.target, wind_ne, params, cfg, terrain,

@@ -433,6 +433,9 @@ class Flight:
         self.a_plan = 1.0 - math.exp(-self.dt / tf) if tf > 0.0 else 1.0
         w0 = self.est.estimate()
         self.wind_plan = [w0[0], w0[1]]  # the planner's (low-passed) wind, m/s
+        ta = self.g.replanning.approach_wind_filter_s
+        self.a_app = 1.0 - math.exp(-self.dt / ta) if ta > 0.0 else 1.0
+        self.wind_app = [w0[0], w0[1]]  # the final approach's direction (low-passed), m/s
         first = self._solve(0.0, st0, ReplanReason.INITIAL, None)
         self._commit(0.0, first, ReplanReason.INITIAL)
         west = self.est.estimate()
@@ -474,6 +477,7 @@ class Flight:
         else:
             t_call = time.perf_counter()
             kin = fs.kinematics
+            app = (tuple(self.wind_app) if self.a_app < 1.0 else None)
             reserve = (self.g.glide.reserve_height_m(kin.v_ss_mps, kin.v_z_mps,
                                                      math.hypot(*w_plan))
                        if self.polar is not None else 0.0)
@@ -483,7 +487,8 @@ class Flight:
                 low = dataclasses.replace(state, altitude_m=max(state.altitude_m - reserve,
                                                                 0.1))
                 p = bezier_plan(low, self.target, w_plan, fs.kinematics, fs.planner,
-                                fs.terrain, previous=previous, quick=quick)
+                                fs.terrain, previous=previous, quick=quick,
+                                approach_wind_ne=app)
                 if p is not None and p.kind == PlanKind.BEZIER:
                     shift = state.altitude_m - low.altitude_m
                     p = dataclasses.replace(p, path=dataclasses.replace(
@@ -494,7 +499,7 @@ class Flight:
                     return p
                 # no Bézier plan with the reserve: plan from the true state
             p = bezier_plan(state, self.target, w_plan, fs.kinematics, fs.planner, fs.terrain,
-                            previous=previous, quick=quick)
+                            previous=previous, quick=quick, approach_wind_ne=app)
             if p is None:
                 self.solve_times.append(time.perf_counter() - t_call)
                 return None
@@ -553,6 +558,8 @@ class Flight:
             if self.a_plan < 1.0:
                 west = self.est.estimate()
                 _low_pass(self.wind_plan, west, self.a_plan)
+            if self.a_app < 1.0:
+                _low_pass(self.wind_app, self.est.estimate(), self.a_app)
         self._w = w
         v_nav = vel = None
         if self.nav is not None or self.est.uses_navigation:

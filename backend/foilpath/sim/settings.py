@@ -77,6 +77,13 @@ class ReplanSettings:
         toward the mean wind, so the newest estimate (a 4 s average) over-weights the
         gust of the moment.  The crab compensation keeps the unfiltered estimate.  0: the
         estimate as is (the paper), s.
+    approach_wind_filter_s : float
+        The final approach of a Bézier plan is laid into the direction of the wind
+        estimate low-passed (as a vector) over this time constant, while the plan's
+        kinematics keep the planning wind: the landing is judged against the wind of the
+        last seconds, which a gust of the moment predicts worse than the mean does
+        (light winds reverse under σ 1.2 m/s gusts); 0: the planning wind's direction
+        (the paper), s.
     keep_bezier : bool
         When a tracking-error replan finds no Bézier path, keep flying the Bézier plan
         instead of switching to the fallback (Sec. II.D allows either).
@@ -102,6 +109,7 @@ class ReplanSettings:
     periodic_stop_before_fap_s: float = 1.0
     drift_switch_ratio: float = 1.1
     plan_wind_filter_s: float = 0.0
+    approach_wind_filter_s: float = 0.0
     keep_bezier: bool = False
     dubins_refresh: bool = True
     dubins_resume: bool = True
@@ -209,9 +217,14 @@ class GlideSettings:
         V_z · d / (V_ss − |W|) (the same height buys less distance into a strong wind),
         and at most ``reserve_max_m``; 0 switches the distance form off (the reserve is
         then ``reserve_m``).  14 m: 7.6 m of height in calm air, 15 m at half the
-        airspeed, the 20 m cap above 0.7 V_ss (docs/benchmarks.md, bench-campaign), m.
+        airspeed, 30 m at 0.75 V_ss, the 40 m cap above 0.8 V_ss (docs/benchmarks.md,
+        bench-campaign), m.
     reserve_max_m : float
-        Cap of the distance form's height, m.
+        Cap of the distance form's height, m (40: with the 4 s final approach of the
+        ``foilpath`` planner a strong wind's FAP lies a few metres from the target, and
+        the glide-slope brake spends the reserve there, backing onto the target in a
+        headwind above the braked airspeed; a 20 m cap with a 10 s final approach gave
+        CEP90 31.0 m against 29.4 m, docs/benchmarks.md).
     steering_priority : bool
         The symmetric deflection is at most 1 − |δ_a|, so the MPC's turn command is
         never clipped away by the brakes (with both brakes at full the vehicle cannot
@@ -231,7 +244,7 @@ class GlideSettings:
     max_brake: float = 1.0
     reserve_m: float = 6.0
     reserve_along_m: float = 14.0
-    reserve_max_m: float = 20.0
+    reserve_max_m: float = 40.0
     steering_priority: bool = True
     energy_gain_per_m: float = 0.1
     energy_deadband_m: float = 1.0
@@ -334,11 +347,13 @@ among them the glide-slope brake on the final approach with an energy reserve pl
 into every Bézier plan: 14 m of final approach, 6-20 m of height; the energy brake
 before the FAP, 0.1 per metre above the plan; steering priority over both brakes)."""
 
-FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 10.0, **SHARED_PLANNER}
-"""The ``foilpath`` profile's planner: a final approach of 10 s into the planning wind,
+FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, **SHARED_PLANNER}
+"""The ``foilpath`` profile's planner: a final approach of 4 s into the planning wind,
 at most 30 m (the paper's 60 ft = 18.3 m leaves the glide-slope brake too short a leg to
-spend the reserve on; a fixed 30 m takes 40 s in a 0.9 V_ss wind, more than a 500 ft
-hand-off lasts)."""
+spend the reserve on in light wind; a fixed 30 m takes 40 s in a 0.9 V_ss wind, more
+than a 500 ft hand-off lasts; in a strong wind the FAP is then a few metres from the
+target and the reserve, up to 40 m, is spent there by the glide-slope brake, backing
+onto the target in a headwind above the braked airspeed)."""
 
 
 def profile_defaults(profile: str) -> tuple[dict, dict]:
