@@ -314,6 +314,10 @@ def test_campaign_lifecycle(client):
     again = client.post(f"/v1/campaigns/{cid}/resubmit")
     assert again.status_code == 202 and again.json()["id"] != cid
     c2 = client.post(f"/v1/campaigns/{again.json()['id']}/cancel").json()
+    if c2["status"] == "running":
+        # cancel waits up to 5 s for the run in flight; on a loaded machine it can take
+        # longer, and the job then stops at the executor's next poll
+        c2 = wait_campaign(client, again.json()["id"])
     assert c2["status"] in ("cancelled", "done")
     assert client.get("/v1/campaigns/cp_nope").status_code == 404
     assert client.get("/v1/campaigns/cp_nope/impacts.png").status_code == 404

@@ -11,6 +11,7 @@ import pytest
 from foilpath.campaign.executors import LocalExecutor, SerialExecutor
 from foilpath.reach import NOT_PLANNED, ReachGrid, fly_seed, reach_map, start_reach
 from foilpath.reach.core import FLIGHTS_PER_TASK
+from foilpath.guidance.plan import FAP_MIN_M
 from foilpath.scenario import build, load_scenario
 from foilpath.sim.closed_loop import simulate
 
@@ -44,9 +45,13 @@ def test_json_document_structure(nominal_map):
     c = doc["cells"][(2 * 7 + 5) * 4 + 3]
     assert (c["north_m"], c["east_m"], c["heading_deg"]) == (g.north_m[2], g.east_m[5], 270.0)
     assert doc["wind"][0]["to_deg"] == pytest.approx(0.0)  # paper-nominal: wind to the north
-    # the FAP of the scenario's planner (the foilpath profile's 30 m), downwind (north)
-    assert doc["final_approach_points"][0]["north_m"] == pytest.approx(
-        build(load_scenario("paper-nominal")).planner.fap_distance_m)
+    # the FAP of the scenario's planner, downwind (north): the foilpath profile's final
+    # approach of fap_time_s at the into-wind ground speed V_ss − W, at most 30 m
+    fs = build(load_scenario("paper-nominal"))
+    w = doc["wind"][0]["speed_mps"]  # 10 ft/s
+    want = min(fs.planner.fap_distance_m,
+               max(FAP_MIN_M, fs.planner.fap_time_s * (fs.kinematics.v_ss_mps - w)))
+    assert doc["final_approach_points"][0]["north_m"] == pytest.approx(want)
     assert doc["timing"]["plans"] == g.size and doc["timing"]["plans_per_s"] > 0
     assert sum(doc["counts"].values()) == g.size
 
