@@ -788,7 +788,8 @@ class Flight:
         return da
 
     def _glide(self, nav: Nav) -> float:
-        """Glide-slope control on a Bézier plan's final approach (``GlideSettings``)."""
+        """Both brakes on a Bézier plan (``GlideSettings``): the energy brake before its FAP,
+        the glide-slope control on its final approach."""
         s, a, gl = self.s, self.s.active, self.g.glide
         if a.final_dir is None:
             return 0.0

@@ -344,7 +344,7 @@ rule).  Measured: docs/benchmarks.md ("bench-campaign")."""
 FOILPATH_GUIDANCE = {"profile": "foilpath"}
 """What the ``foilpath`` profile sets beyond the dataclass defaults (which are its own:
 among them the glide-slope brake on the final approach with an energy reserve planned
-into every Bézier plan: 14 m of final approach, 6-20 m of height; the energy brake
+into every Bézier plan: 14 m of final approach, 6-40 m of height; the energy brake
 before the FAP, 0.1 per metre above the plan; steering priority over both brakes)."""
 
 FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, **SHARED_PLANNER}
