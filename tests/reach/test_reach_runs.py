@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from foilpath.campaign.executors import LocalExecutor, SerialExecutor
+from foilpath.guidance.plan import FAP_MIN_M
 from foilpath.reach import NOT_PLANNED, ReachGrid, fly_seed, reach_map, start_reach
 from foilpath.reach.core import FLIGHTS_PER_TASK
-from foilpath.guidance.plan import FAP_MIN_M
 from foilpath.scenario import build, load_scenario
 from foilpath.sim.closed_loop import simulate
 
