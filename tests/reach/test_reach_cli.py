@@ -85,7 +85,8 @@ def test_small_map_writes_json_and_pngs_quietly(tmp_path, capsys):
 def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     """SIGINT to the whole process group (what a terminal's Ctrl-C does) while a default
     map runs on a one-process pool: exit 130, no traceback (the worker ignores it), no
-    reach.json.  About 10 s."""
+    reach.json.  About 10 s alone; the running tasks (48 plans each) finish first, which
+    on a loaded CI machine (the rest of the suite on the other cores) took over 60 s."""
     out = tmp_path / "map"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen(
@@ -97,7 +98,7 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     time.sleep(1.0)
     assert proc.poll() is None, proc.communicate()
     os.killpg(proc.pid, signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=240)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert not (out / "reach.json").exists()
