@@ -85,8 +85,10 @@ def test_small_map_writes_json_and_pngs_quietly(tmp_path, capsys):
 def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     """SIGINT to the whole process group (what a terminal's Ctrl-C does) while a default
     map runs on a one-process pool: exit 130, no traceback (the worker ignores it), no
-    reach.json.  About 10 s alone; the running tasks (48 plans each) finish first, which
-    on a loaded CI machine (the rest of the suite on the other cores) took over 60 s."""
+    reach.json.  About 10 s alone (the running tasks, 48 plans each, finish first).  Twice
+    in full-suite CI runs of 2026-12-22 the process had not exited 60 s after the signal
+    (alone, and under two CPU burners, it exits within 2-3 s; the cause was not found),
+    hence the wide limit."""
     out = tmp_path / "map"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen(
