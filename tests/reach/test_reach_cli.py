@@ -85,22 +85,23 @@ def test_small_map_writes_json_and_pngs_quietly(tmp_path, capsys):
 def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     """SIGINT to the whole process group (what a terminal's Ctrl-C does) while a default
     map runs on a one-process pool: exit 130, no traceback (the worker ignores it), no
-    reach.json.  About 10 s alone (the running tasks, 48 plans each, finish first).  Twice
-    in full-suite CI runs of 2026-12-22 the process had not exited 60 s after the signal
-    (alone, and under two CPU burners, it exits within 2-3 s; the cause was not found),
-    hence the wide limit."""
+    reach.json.  About 10 s.  The child starts with SIGINT at its default: a process that
+    inherits SIGINT *ignored* (from a test process where something left it so) gets no
+    KeyboardInterrupt at all, and the full map ran on past the timeout (three full-suite
+    CI runs on 2026-12-22; the test alone passed)."""
     out = tmp_path / "map"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "foilpath.cli", "reach", "paper-nominal", "--out", str(out),
          "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=env, start_new_session=True)
+        env=env, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     first = proc.stdout.readline()  # printed once the workers run
     assert "reach map on local (1 worker)" in first, (first, proc.communicate())
     time.sleep(1.0)
     assert proc.poll() is None, proc.communicate()
     os.killpg(proc.pid, signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=240)
+    stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert not (out / "reach.json").exists()
