@@ -96,6 +96,12 @@ _FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
 
 
+def _lp_gain(dt: float, tau_s: float) -> float:
+    """Gain a of the first-order low-pass x += a (w − x) with time constant ``tau_s``
+    sampled every ``dt`` (s): 1 − exp(−dt / tau), 1 (no filtering) for tau ≤ 0."""
+    return 1.0 - math.exp(-dt / tau_s) if tau_s > 0.0 else 1.0
+
+
 def _low_pass(x: list, w, a: float) -> None:
     """One step of a first-order low-pass of a 2-vector, in place: x += a (w − x), with
     a = 1 − exp(−Δt / T)."""
@@ -430,11 +436,11 @@ class Flight:
                                  else (v0[0], v0[1]),
                                  unwrap_near(sol.yaw_rad, psi_nav) if sol else psi_nav)
         tf = self.g.replanning.plan_wind_filter_s
-        self.a_plan = 1.0 - math.exp(-self.dt / tf) if tf > 0.0 else 1.0
+        self.a_plan = _lp_gain(self.dt, tf)
         w0 = self.est.estimate()
         self.wind_plan = [w0[0], w0[1]]  # the planner's (low-passed) wind, m/s
         ta = self.g.replanning.approach_wind_filter_s
-        self.a_app = 1.0 - math.exp(-self.dt / ta) if ta > 0.0 else 1.0
+        self.a_app = _lp_gain(self.dt, ta)
         self.wind_app = [w0[0], w0[1]]  # the final approach's direction (low-passed), m/s
         first = self._solve(0.0, st0, ReplanReason.INITIAL, None)
         self._commit(0.0, first, ReplanReason.INITIAL)
@@ -445,8 +451,8 @@ class Flight:
                            wind_lp=[west[0], west[1]], psi_nav=psi_nav)
         if first.kind in (PlanKind.CIRCLE, PlanKind.DUBINS):
             self._event(0.0, EventKind.FALLBACK_ENTRY, first.kind)
-        self.a_lp = 1.0 - math.exp(-self.dt / max(self.g.tracking.crab_filter_s, 1e-9))
-        self.a_ct = 1.0 - math.exp(-self.dt / max(self.g.tracking.cross_track_filter_s, 1e-9))
+        self.a_lp = _lp_gain(self.dt, self.g.tracking.crab_filter_s)
+        self.a_ct = _lp_gain(self.dt, self.g.tracking.cross_track_filter_s)
 
     # ----------------------------------------------------------------- logging
     def _event(self, t: float, kind: EventKind, detail: str = "") -> None:
