@@ -341,6 +341,8 @@ class GuidanceSpec(_Model):
     approach_wind_filter_s: float | None = Field(None, ge=0.0, le=600.0)
     crab_compensation: bool | None = None
     crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
+    align_height_m: float | None = Field(None, ge=0.0, le=1000.0)
+    align_max_wind_mps: float | None = Field(None, ge=0.0, le=100.0)
     crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)
     keep_bezier: bool | None = None
     dubins_refresh: bool | None = None

@@ -67,6 +67,7 @@ from ..vehicle.reference import (
 )
 from .reference import ActivePlan, predict_state
 from .results import (
+    CALM_WIND_MPS,
     HISTORY_FIELDS,
     INTO_WIND_TOLERANCE_DEG,
     SENSED_HISTORY_FIELDS,
@@ -759,6 +760,12 @@ class Flight:
             west = self.est.estimate()
             _low_pass(s.wind_lp, west, self.a_lp)
             s.active.wind_now = (s.wind_lp[0], s.wind_lp[1])
+            if (tk.align_height_m > 0.0 and nav.height_m < tk.align_height_m
+                    and s.active.final_dir is not None and s.t >= s.active.fap_time):
+                w_mag = math.hypot(s.wind_lp[0], s.wind_lp[1])
+                s.active.align_yaw = (math.atan2(-s.wind_lp[1], -s.wind_lp[0])
+                                      if CALM_WIND_MPS <= w_mag <= tk.align_max_wind_mps
+                                      else None)
             s.active.v_air = self.fs.kinematics.v_ss_mps
             if self.polar is not None and s.glide_ds > 0.0:
                 # under the glide brake the vehicle flies slower: the crab for its airspeed

@@ -43,10 +43,13 @@ class ActivePlan:
         When the final approach begins (Bézier plans: the FAP sample; others: the end), s.
     final_dir : ndarray (2,) or None
         Unit ground direction of a Bézier plan's final approach (FAP → target).
+    align_yaw : float or None
+        When set, the desired yaw over the whole horizon (facing into the wind,
+        ``TrackingSettings.align_height_m``), rad.
     """
 
     __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
-                 "wind_now", "v_air", "cross_limit", "final_dir")
+                 "wind_now", "v_air", "cross_limit", "final_dir", "align_yaw")
 
     def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95):
         self.plan = plan
@@ -68,6 +71,7 @@ class ActivePlan:
         self.v_air = 0.0
         self.cross_limit = cross_limit
         self.final_dir = None
+        self.align_yaw = None
         if plan.kind == PlanKind.BEZIER and self.t.size > N_FINAL_APPROACH:
             self.fap_time = float(self.t[-N_FINAL_APPROACH])
             d = np.array([self.n[-1] - self.n[-N_FINAL_APPROACH],
@@ -103,6 +107,8 @@ class ActivePlan:
         so a wind that changed since planning does not push the parafoil off its track.
         """
         base = self.desired.at(ts)
+        if self.align_yaw is not None:  # TrackingSettings.align_height_m
+            return base + wrap_angle(self.align_yaw - base)
         if self.wind_now is None:
             return base + self.corr
         vn = np.interp(ts, self.t, self.vn)

@@ -143,6 +143,19 @@ class TrackingSettings:
     crab_cross_limit : float
         The crab holds a course only while the cross-course wind is below this fraction
         of the airspeed (beyond it the plan's yaw is flown).
+    align_height_m : float
+        0: off (the ``paper`` profile).  > 0: on a Bézier plan's final approach, below this sensed
+        height above the ground, in a wind estimate of at most ``align_max_wind_mps``
+        (and above calm, ``results.CALM_WIND_MPS``), the vehicle turns to face straight
+        into the current estimate (crab-filtered) instead of holding the final approach's
+        ground course: in a light wind a gust can turn the wind by tens of degrees in
+        the seconds since the final approach was laid, and a landing into the wind is
+        judged against the wind at touchdown, m.  Default 10 m: on ``paper-flat`` (4
+        seeds) landings into the wind 86 → 90.5 %, CEP50 7.0 → 7.2 m (20 m: CEP50 8.6 m
+        on seed 2014; docs/benchmarks.md).
+    align_max_wind_mps : float
+        Strongest wind estimate the alignment acts in, m/s (in a stronger wind the
+        final approach, laid into it, already faces it within the crab).
     """
 
     cross_track_lookahead_m: float = 5.0
@@ -152,6 +165,8 @@ class TrackingSettings:
     crab_compensation: bool = True
     crab_filter_s: float = 1.0
     crab_cross_limit: float = 0.95
+    align_height_m: float = 10.0
+    align_max_wind_mps: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -377,7 +392,7 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
                  "keep_bezier": False, "dubins_refresh": False, "dubins_resume": False,
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
                  "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0,
-                 "glide_reserve_along_m": 0.0},
+                 "glide_reserve_along_m": 0.0, "align_height_m": 0.0},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
                  "fap_aware_fallback": False, **SHARED_PLANNER})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
