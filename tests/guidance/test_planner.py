@@ -295,10 +295,12 @@ def test_tiers_follow_section_II_F_in_order():
     # show the whole order; the FAP-aware rule stops after the first single curve
     s = build(load_scenario("paper-nominal-1000ft-upwind"))
     p_fap = plan(s.state, s.target_ne, s.wind_ne, s.kinematics,
-                 dataclasses.replace(s.planner, max_total_evals=100_000, reach_rule="fap"))
+                 dataclasses.replace(s.planner, max_total_evals=100_000, reach_rule="fap",
+                                     downwind_excursion_gain=0.0))
     assert [a.tier for a in p_fap.attempts] == ["bezier1-near"] and p_fap.kind == "dubins"
     p = plan(s.state, s.target_ne, s.wind_ne, s.kinematics,
-             dataclasses.replace(s.planner, max_total_evals=100_000, reach_rule="eq12"))
+             dataclasses.replace(s.planner, max_total_evals=100_000, reach_rule="eq12",
+                                 downwind_excursion_gain=0.0))
     assert p.kind == "circle"
     tiers = [a.tier for a in p.attempts]
     assert tiers[:6] == ["bezier1-near", "bezier1-far", "bezier2-mid", "bezier2-closer",

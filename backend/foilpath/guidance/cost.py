@@ -188,10 +188,13 @@ G_START, G_COURSE, G_FAP, G_DOWN, G_TARGET, G_WIND = 0, 1, 2, 3, 4, 5
 # entries of the ``scal`` argument of evaluate_packed
 (S_V, S_VZ, S_KYR, S_Z0, S_PSI0, S_FA_SPEED, S_FA_HEADING, S_BUFFER, S_ZR, S_KM, S_KCP,
  S_HN0, S_HE0, S_HDN, S_HDE, S_HEADINGS, S_TURN, S_VH1, S_VH2, S_VZ1, S_VZ2,
- S_RATE_CAP) = range(22)
-N_SCAL = 22
+ S_RATE_CAP, S_DOWN_MAX) = range(23)
+N_SCAL = 23
 """S_TURN > 0 switches the turn-dependent speeds on; S_VH1, S_VH2, S_VZ1, S_VZ2 are the
-turn polar's a1, a2, b1, b2 and S_RATE_CAP the |ψ̇| it is clipped at (rad/s)."""
+turn polar's a1, a2, b1, b2 and S_RATE_CAP the |ψ̇| it is clipped at (rad/s).
+S_DOWN_MAX > 0: the curves may run at most this far downwind of the FAP (or of the
+start, when it is farther), m; the excess joins the clearance constraint
+(``OUT_MIN_MARGIN``; ``PlannerConfig.downwind_excursion_gain``)."""
 
 
 @nb.njit(cache=True)
@@ -199,13 +202,26 @@ def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out):
     """:func:`evaluate_chain` with its arguments packed in two arrays (one cheap dispatch
     per evaluation from the optimiser's callback): ``geo`` (6, 2) rows G_*, ``scal``
     (N_SCAL,) entries S_*."""
-    return evaluate_chain(x, nc, n_per, geo[G_START], geo[G_COURSE], geo[G_FAP],
+    cost = evaluate_chain(x, nc, n_per, geo[G_START], geo[G_COURSE], geo[G_FAP],
                           geo[G_DOWN], geo[G_TARGET], geo[G_WIND], scal[S_V], scal[S_VZ],
                           scal[S_KYR], scal[S_Z0], scal[S_PSI0], scal[S_FA_SPEED],
                           scal[S_FA_HEADING], n_fa, heights, scal[S_HN0], scal[S_HE0],
                           scal[S_HDN], scal[S_HDE], scal[S_BUFFER], scal[S_ZR], scal[S_KM],
                           scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0, scal[S_TURN] > 0.0,
                           scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP])
+    if scal[S_DOWN_MAX] > 0.0:
+        fap = geo[G_FAP]
+        dn, de = geo[G_DOWN, 0], geo[G_DOWN, 1]
+        allowed = max(scal[S_DOWN_MAX], (geo[G_START, 0] - fap[0]) * dn
+                      + (geo[G_START, 1] - fap[1]) * de + 1.0)
+        e_max = -1e30
+        for k in range(nc * (n_per - 1) + 1):
+            e = (path[k, COL_N] - fap[0]) * dn + (path[k, COL_E] - fap[1]) * de
+            if e > e_max:
+                e_max = e
+        if allowed - e_max < out[OUT_MIN_MARGIN]:
+            out[OUT_MIN_MARGIN] = allowed - e_max
+    return cost
 
 
 @nb.njit(cache=True, inline="always")

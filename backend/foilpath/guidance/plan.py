@@ -161,6 +161,17 @@ class PlannerConfig:
         On: the Bézier kernel times and sinks each path segment with the vehicle's
         steady-turn polar V_h(ψ̇), V_z(ψ̇) (``KinematicParams.turn_polar``; docs/vehicle.md)
         instead of V_ss and V_z + k_yr |ψ̇| (Eqs. 6-7).  Off (default): the paper's model.
+    downwind_excursion_gain : float
+        0 (default, the paper): off.  > 0: a Bézier plan's curves may run at most
+        D = max(``downwind_excursion_min_m``, k (V_ss − W)²) downwind of the FAP (or of
+        the start, when that is farther), k this gain in m per (m/s)², W the planning
+        wind.  A leg run downwind is flown back at V_ss − W, and a wind that strengthens
+        by δW meanwhile costs about V_z D δW / (V_ss − W)² of height: in a strong wind a
+        plan that burns its height downwind of the target is the one a gust leaves short.
+        When no tier finds a plan within the bound, the planner runs again without it
+        (its Bézier plan or fallback is the answer; a quick refresh does not retry).
+    downwind_excursion_min_m : float
+        The least D, m.
     """
 
     n_per_curve: int = 50
@@ -187,6 +198,8 @@ class PlannerConfig:
     best_effort: str = "closest"
     drop_zone_guesses: bool = True
     turn_dependent_speed: bool = False
+    downwind_excursion_gain: float = 0.0
+    downwind_excursion_min_m: float = 10.0
 
     def __post_init__(self) -> None:
         if not (1.0 <= self.yaw_rate_margin < 10.0):
@@ -197,6 +210,10 @@ class PlannerConfig:
         if self.reach_rule not in REACH_RULES:
             raise ValueError(f"reach_rule must be one of {REACH_RULES}, "
                              f"got {self.reach_rule!r}")
+        if not (self.downwind_excursion_gain >= 0.0 and self.downwind_excursion_min_m > 0.0):
+            raise ValueError("downwind_excursion_gain must be >= 0 and downwind_excursion_min_m"
+                             f" > 0, got {self.downwind_excursion_gain!r}, "
+                             f"{self.downwind_excursion_min_m!r}")
         if self.best_effort not in BEST_EFFORT_RULES:
             raise ValueError(f"best_effort must be one of {BEST_EFFORT_RULES}, "
                              f"got {self.best_effort!r}")

@@ -186,6 +186,10 @@ class _Evaluator:
             scal[K.S_TURN] = 1.0
             scal[K.S_VH1], scal[K.S_VH2], scal[K.S_VZ1], scal[K.S_VZ2] = prm.turn_polar
             scal[K.S_RATE_CAP] = prm.yaw_rate_max_rad_s
+        if cfg.downwind_excursion_gain > 0.0:
+            slack = max(prm.v_ss_mps - float(np.hypot(*prob.wind)), 0.0)
+            scal[K.S_DOWN_MAX] = max(cfg.downwind_excursion_min_m,
+                                     cfg.downwind_excursion_gain * slack * slack)
         heights, scal[K.S_HN0], scal[K.S_HE0], scal[K.S_HDN], scal[K.S_HDE] = hf.kernel_args
         self.scal = scal
         self.heights = heights
@@ -621,6 +625,20 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
                 reason=f"converged ({tier})")
     if quick:
         return None
+    if cfg.downwind_excursion_gain > 0.0:
+        # no Bézier plan within the downwind bound: the planner again without it (its
+        # plan, or the fallback it finds, is the call's answer; its evaluations count too)
+        left = max(deadline - time.perf_counter(), 0.05)
+        free = plan(state, target_ne, wind_ne, params,
+                    dataclasses.replace(cfg, downwind_excursion_gain=0.0, total_time_cap_s=left),
+                    terrain, previous=previous, use_native=use_native,
+                    approach_wind_ne=approach_wind_ne)
+        return dataclasses.replace(
+            free, attempts=tuple(attempts) + free.attempts,
+            evaluations=sum(a.evaluations for a in attempts) + free.evaluations,
+            timed_out=timed_out or free.timed_out,
+            solve_time_s=time.perf_counter() - t_start,
+            reason=f"{free.reason}; none within the downwind bound")
     margin = margin_now()
     short_for_fap = False
     if margin >= 0.0 and cfg.fap_aware_fallback:

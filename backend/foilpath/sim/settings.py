@@ -362,13 +362,17 @@ among them the glide-slope brake on the final approach with an energy reserve pl
 into every Bézier plan: 14 m of final approach, 6-40 m of height; the energy brake
 before the FAP, 0.1 per metre above the plan; steering priority over both brakes)."""
 
-FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, **SHARED_PLANNER}
+FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, "downwind_excursion_gain": 4.0,
+                    "downwind_excursion_min_m": 4.0, **SHARED_PLANNER}
 """The ``foilpath`` profile's planner: a final approach of 4 s into the planning wind,
 at most 30 m (the paper's 60 ft = 18.3 m leaves the glide-slope brake too short a leg to
 spend the reserve on in light wind; a fixed 30 m takes 40 s in a 0.9 V_ss wind, more
 than a 500 ft hand-off lasts; in a strong wind the FAP is then a few metres from the
 target and the reserve, up to 40 m, is spent there by the glide-slope brake, backing
-onto the target in a headwind above the braked airspeed)."""
+onto the target in a headwind above the braked airspeed); the curves run at most
+max(4 m, 4 (V_ss − W)²) downwind of the FAP (54 m at 0.5 V_ss, 9 m at 0.8 V_ss): a plan
+that burns its height downwind of the target in a strong wind is the one a strengthening
+gust leaves short of it)."""
 
 
 def profile_defaults(profile: str) -> tuple[dict, dict]:
