@@ -78,6 +78,9 @@ def test_paper_profile_sets_only_what_the_paper_describes_and_yields_to_override
     assert g.tracking.align_height_m == 0.0 and GuidanceSettings().tracking.align_height_m > 0
     assert (cfg.reach_rule, cfg.drop_zone_guesses, cfg.high_wind_mode) == (
         "eq12", False, "paper")
+    # the foilpath profile's downwind bound is not the paper's
+    assert cfg.downwind_excursion_gain == 0.0
+    assert build(parse_scenario(DOC)).planner.downwind_excursion_gain > 0.0
     # the numerics and Table 1 stay those of the default
     assert g.mpc == GuidanceSettings().mpc
     assert g.replanning.d_tol_m == GuidanceSettings().replanning.d_tol_m

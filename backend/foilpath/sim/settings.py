@@ -151,8 +151,8 @@ class TrackingSettings:
         ground course: in a light wind a gust can turn the wind by tens of degrees in
         the seconds since the final approach was laid, and a landing into the wind is
         judged against the wind at touchdown, m.  Default 10 m: on ``paper-flat`` (4
-        seeds) landings into the wind 86 → 90.5 %, CEP50 7.0 → 7.2 m (20 m: CEP50 8.6 m
-        on seed 2014; docs/benchmarks.md).
+        seeds) landings into the wind 86 → 90 / 90 / 94 / 88 %, CEP50 7.0 → 7.2 m (20 m:
+        CEP50 8.6 m on seed 2014; docs/benchmarks.md).
     align_max_wind_mps : float
         Strongest wind estimate the alignment acts in, m/s (in a stronger wind the
         final approach, laid into it, already faces it within the crab).
