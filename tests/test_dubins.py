@@ -19,6 +19,8 @@ from foilpath.geometry.dubins import (
     dubins_shortest,
     dubins_to_point,
     dubins_words,
+    first_turn,
+    prefer_turn,
     wrap_angle,
 )
 
@@ -311,3 +313,39 @@ def test_wrap_angle_never_returns_minus_pi():
     w = wrap_angle(a)
     assert np.all((w > -math.pi) & (w <= math.pi))
     assert wrap_angle(-math.pi) == math.pi and wrap_angle(math.pi * (1 + 1e-16)) == math.pi
+
+
+# ------------------------------------------------------------ turn-direction hysteresis
+@pytest.mark.parametrize("behind_deg", [-5.0, 0.0, 5.0])
+def test_preferred_turn_keeps_a_turn_around_within_the_band(behind_deg):
+    """A goal nearly behind: the left and the right turn-around differ in length by
+    2 rho (pi - |delta|) for a bearing delta off the tail, a few metres here.  Within the
+    band each preferred turn is kept (both paths still meet the goal pose, the kept one
+    no more than the band longer); with no preference, or a band of 0, the shortest."""
+    rho = 10.0
+    b = math.radians(180.0 + behind_deg)
+    goal = (200.0 * math.cos(b), 200.0 * math.sin(b))
+    shortest = dubins_to_point((0.0, 0.0), 0.0, goal, rho)
+    band = 0.5 * math.pi * rho
+    for turn in (-1, 1):
+        p = dubins_to_point((0.0, 0.0), 0.0, goal, rho, turn=turn, band_m=band)
+        assert first_turn(p) == turn
+        assert p.length_m <= shortest.length_m + band + 1e-9
+        ne, _ = p.end_pose
+        # the free-heading path ends on the goal point
+        assert math.hypot(ne[0] - goal[0], ne[1] - goal[1]) < 1e-6
+        q = dubins_shortest((0.0, 0.0), 0.0, goal, math.pi, rho, turn=turn, band_m=band)
+        assert first_turn(q) == turn
+    assert dubins_to_point((0.0, 0.0), 0.0, goal, rho, turn=1, band_m=0.0) == shortest
+    assert dubins_to_point((0.0, 0.0), 0.0, goal, rho, turn=0, band_m=band) == shortest
+
+
+def test_preferred_turn_gives_way_when_the_other_is_much_shorter():
+    """A goal 90 deg to the left: turning right instead costs 3/2 pi rho more, beyond a
+    quarter-turn band, so the left turn is kept whatever the preference."""
+    rho = 10.0
+    goal = (0.0, -200.0)
+    p = dubins_to_point((0.0, 0.0), 0.0, goal, rho, turn=1, band_m=0.5 * math.pi * rho)
+    assert first_turn(p) == -1
+    paths = dubins_words((0.0, 0.0), 0.0, goal, -0.5 * math.pi, rho)
+    assert prefer_turn(paths, 1, 0.5 * math.pi * rho) == paths[0]

@@ -345,10 +345,13 @@ class GuidanceSpec(_Model):
     crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
     align_height_m: float | None = Field(None, ge=0.0, le=1000.0)
     align_max_wind_mps: float | None = Field(None, ge=0.0, le=100.0)
+    align_dubins_height_m: float | None = Field(None, ge=0.0, le=1000.0)
+    align_dubins_max_off_deg: float | None = Field(None, ge=0.0, le=90.0)
     crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)
     keep_bezier: bool | None = None
     dubins_refresh: bool | None = None
     dubins_resume: bool | None = None
+    periodic_fallback: bool | None = None
     flare_height_m: float | None = Field(None, ge=0.0, le=100.0, description=(
         "flare (both brakes) at this sensed height above the ground, m; 0 (the default):"
         " no flare (the paper)"))

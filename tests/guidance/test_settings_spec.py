@@ -76,6 +76,9 @@ def test_paper_profile_sets_only_what_the_paper_describes_and_yields_to_override
     assert g.replanning.replan_period_s == 0.0 and not g.replanning.dubins_refresh
     assert not g.tracking.crab_compensation and g.tracking.cross_track_lookahead_m == 0.0
     assert g.tracking.align_height_m == 0.0 and GuidanceSettings().tracking.align_height_m > 0
+    assert g.tracking.align_dubins_height_m == 0.0
+    assert GuidanceSettings().tracking.align_dubins_height_m > 0
+    assert not g.replanning.periodic_fallback and GuidanceSettings().replanning.periodic_fallback
     assert (cfg.reach_rule, cfg.drop_zone_guesses, cfg.high_wind_mode) == (
         "eq12", False, "paper")
     # the foilpath profile's downwind bound is not the paper's

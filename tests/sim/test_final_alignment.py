@@ -65,3 +65,17 @@ def test_alignment_lands_light_wind_draws_into_the_wind():
     assert all(x <= 45.0 for x in rel[10.0])
     assert np.mean(rel[10.0]) < np.mean(rel[0.0]) - 15.0
     assert max(miss[10.0]) < 8.0
+
+
+@pytest.mark.parametrize("off_deg, expect_deg", [(-100.0, -30.0), (-20.0, -20.0),
+                                                 (0.0, 0.0), (25.0, 25.0), (170.0, 30.0)])
+def test_capped_alignment_turns_only_as_far_as_the_cap(off_deg, expect_deg):
+    """``align_off`` > 0 (the Dubins alignment, ``align_dubins_max_off_deg``): a tracked
+    yaw already within the cap of the wind is left alone, one beyond it is turned to the
+    cap on its own side, on the plan's unwrapped branch."""
+    a = ActivePlan(_straight_plan(), 0.0, 0.02)
+    ts = np.linspace(3.0, 5.5, 11)
+    a.align_yaw = 2.0 * math.pi - math.radians(off_deg)  # the plan's yaw is off_deg off it
+    a.align_off = math.radians(30.0)
+    got = np.asarray(a(ts))
+    assert np.allclose(got, a.align_yaw + math.radians(expect_deg))

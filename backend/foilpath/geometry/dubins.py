@@ -352,8 +352,39 @@ def dubins_words(start_ne, start_heading: float, goal_ne, goal_heading: float,
     return tuple(found)
 
 
+def first_turn(path: DubinsPath) -> int:
+    """Sign of the first turn of ``path`` (-1 left, +1 right), 0 when it starts straight
+    or has no length."""
+    for sigma, ds in zip(path.segment_signs, path.segment_lengths_m):
+        if ds > 0.0:
+            return int(sigma)
+    return 0
+
+
+def prefer_turn(paths, turn: int, band_m: float) -> DubinsPath:
+    """The first of ``paths`` (sorted shortest first) unless one whose first turn has the
+    sign ``turn`` is at most ``band_m`` longer than it: then that one.
+
+    A hysteresis on the turn direction: when the goal lies nearly behind, the left and
+    the right turn-around are of nearly equal length and a path re-solved every second
+    from a slightly different state flips between them; the vehicle, commanded one way
+    and then the other, never turns (a ``paper-flat`` draw in a 0.93 V_ss wind flew
+    downwind for 25 s that way, docs/benchmarks.md).  ``turn`` 0 or ``band_m`` 0: the
+    shortest.
+    """
+    best = paths[0]
+    if turn == 0 or band_m <= 0.0 or first_turn(best) == turn:
+        return best
+    for p in paths[1:]:
+        if p.length_m > best.length_m + band_m:
+            break
+        if first_turn(p) == turn:
+            return p
+    return best
+
+
 def dubins_shortest(start_ne, start_heading: float, goal_ne, goal_heading: float,
-                    rho: float) -> DubinsPath:
+                    rho: float, *, turn: int = 0, band_m: float = 0.0) -> DubinsPath:
     """Shortest Dubins path between two poses (the shortest of the six words).
 
     Parameters
@@ -364,16 +395,22 @@ def dubins_shortest(start_ne, start_heading: float, goal_ne, goal_heading: float
         Headings psi, rad, clockwise from north.
     rho : float
         Minimum turn radius, m (> 0 and finite).
+    turn, band_m : int, float
+        A preferred first turn (-1 left, +1 right) and how much longer, m, a word that
+        starts with it may be (:func:`prefer_turn`); the defaults take the shortest.
 
     Returns
     -------
     DubinsPath
-        The shortest feasible word (Dubins 1957: the optimum is one of the six).
+        The shortest feasible word (Dubins 1957: the optimum is one of the six), or the
+        preferred one within the band.
     """
-    return dubins_words(start_ne, start_heading, goal_ne, goal_heading, rho)[0]
+    return prefer_turn(dubins_words(start_ne, start_heading, goal_ne, goal_heading, rho),
+                       turn, band_m)
 
 
-def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float) -> DubinsPath:
+def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float, *,
+                    turn: int = 0, band_m: float = 0.0) -> DubinsPath:
     """Shortest turn-then-straight (CS) path from a pose to a point, final heading free.
 
     For turn sign sigma the turn circle has centre c = p_0 + sigma rho (-sin psi_0,
@@ -395,6 +432,9 @@ def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float) -> Dubi
         Start heading psi_0, rad.
     rho : float
         Turn radius, m (> 0).
+    turn, band_m : int, float
+        A preferred first turn and its band, m (:func:`prefer_turn`); the defaults take
+        the better sigma.
 
     Returns
     -------
@@ -406,7 +446,7 @@ def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float) -> Dubi
         raise ValueError(f"rho must be positive and finite, got {rho!r}")
     if math.hypot(n1 - n0, e1 - e0) <= 1e-12 * (1.0 + rho):
         return dubins_shortest((n0, e0), psi0, (n1, e1), psi0, rho)
-    best = None
+    found = []
     for sigma in (1, -1):
         cn = n0 - sigma * rho * math.sin(psi0)
         ce = e0 + sigma * rho * math.cos(psi0)
@@ -416,9 +456,9 @@ def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float) -> Dubi
             continue
         tangent = math.sqrt(max(r * r - rho * rho, 0.0))
         psi_f = math.atan2(ve, vn) + sigma * math.atan2(rho, tangent)
-        path = dubins_shortest((n0, e0), psi0, (n1, e1), psi_f, rho)
-        if best is None or path.length_m < best.length_m:
-            best = path
-    if best is None:  # goal on both circles' boundary within rounding: aim along psi_0
-        best = dubins_shortest((n0, e0), psi0, (n1, e1), psi0, rho)
-    return best
+        found.append(dubins_shortest((n0, e0), psi0, (n1, e1), psi_f, rho, turn=turn,
+                                     band_m=band_m))
+    if not found:  # goal on both circles' boundary within rounding: aim along psi_0
+        return dubins_shortest((n0, e0), psi0, (n1, e1), psi0, rho)
+    found.sort(key=lambda p: p.length_m)  # stable: a tie keeps sigma = +1 first
+    return prefer_turn(found, turn, band_m)

@@ -77,7 +77,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from foilpath.environment.terrain import Heightfield
 from foilpath.geometry.angles import wrap_angle
-from foilpath.geometry.dubins import DubinsPath, dubins_shortest, dubins_to_point
+from foilpath.geometry.dubins import DubinsPath, dubins_shortest, dubins_to_point, first_turn
 from foilpath.guidance.kinematics import ground_course
 from foilpath.guidance.plan import RATE_MARGIN, GuidanceState, Plan, PlannerConfig, PlanPath
 from foilpath.vehicle.parameters import KinematicParams
@@ -88,6 +88,20 @@ of the yaw-rate authority to the tracking controller (the planner's margin too).
 
 DEFAULT_STEP_M = 1.0
 """Arc-length spacing of the sampled fallback paths, m."""
+
+TURN_HYSTERESIS_RAD = math.pi
+"""A Dubins path re-solved with a preferred first turn (``dubins_fallback(turn=...)``)
+keeps that turn while it is at most this much more turning (times rho) than the other
+way round (:func:`foilpath.geometry.dubins.prefer_turn`), rad.  Half a turn: each refresh
+starts from the state predicted 1 s ahead on the yaw rate of the moment, which swings the
+start heading by ±45° when the turn has just reversed, so a quarter-turn band still let
+a light-wind draw (``paper-flat`` seed 78 run 122) flip at every refresh and fly away
+from the target (151 m miss; 31 m with half a turn)."""
+
+TURN_HYSTERESIS_MISS_M = 2.0
+TURN_HYSTERESIS_MISS_FRACTION = 0.1
+"""With a preferred first turn, :func:`dubins_fallback` keeps the final-heading candidate
+that starts with it while its predicted miss is within 2 m + 10 % of the best one's."""
 
 _TURN_SEARCH_REVOLUTIONS = 2.0  # longest turn searched for the Eq. (12) alignment
 _TURN_SEARCH_DPSI = 0.01  # heading step of the alignment scan, rad
@@ -530,7 +544,7 @@ def dubins_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
                     config: PlannerConfig, terrain: Heightfield | None = None, *,
                     step_m: float = DEFAULT_STEP_M,
                     radius_factor: float = DUBINS_RADIUS_FACTOR,
-                    final_heading: str = "best") -> Plan:
+                    final_heading: str = "best", turn: int = 0) -> Plan:
     """Wind-aware Dubins path to the target for a negative altitude margin (Sec. II.D).
 
     Planned in the air-mass frame, where the target drifts at -W: the end time T of the
@@ -573,6 +587,14 @@ def dubins_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
         ``"best"``: both candidates, the smaller predicted miss kept; ``"into_wind"``:
         only the into-wind final heading (lands short, but into the wind; in still air
         the same as ``"best"``).
+    turn : {-1, 0, 1}
+        The first turn of the Dubins path being flown (a refresh): each candidate keeps
+        it while that is at most ``TURN_HYSTERESIS_RAD`` rho longer than the shortest,
+        and a candidate that keeps it is taken while its miss is within
+        ``TURN_HYSTERESIS_MISS_M`` + ``TURN_HYSTERESIS_MISS_FRACTION`` of the best (a
+        turn-around re-solved every second would otherwise flip between left and right,
+        and the vehicle, commanded one way and then the other, never turns); 0: the
+        shortest.
 
     Returns
     -------
@@ -596,36 +618,47 @@ def dubins_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
     margin = float(_margin(p0, z0, psi0, target, wind, params)[0])
     v = params.v_ss_mps
     rho = radius_factor * v / params.yaw_rate_max_rad_s
+    band = TURN_HYSTERESIS_RAD * rho if turn else 0.0
 
     cands = []
     if math.hypot(wind[0], wind[1]) > 0.0:
         psi_fw = math.atan2(-wind[1], -wind[0])
         cands.append(("into_wind", lambda T: dubins_shortest(p0, psi0, target - wind * T,
-                                                             psi_fw, rho)))
+                                                             psi_fw, rho, turn=turn,
+                                                             band_m=band)))
     else:
         d = target - p0
         psi_fs = math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 0.0 else psi0
         cands.append(("start_to_target", lambda T: dubins_shortest(p0, psi0, target, psi_fs,
-                                                                   rho)))
+                                                                   rho, turn=turn,
+                                                                   band_m=band)))
     if final_heading not in ("best", "into_wind"):
         raise ValueError(f"final_heading must be 'best' or 'into_wind', got {final_heading!r}")
     if final_heading == "best" or len(cands) == 0 or cands[0][0] != "into_wind":
         cands.append(("direct", lambda T: dubins_to_point(p0, psi0, target - wind * T,
-                                                          rho)))
+                                                          rho, turn=turn, band_m=band)))
 
     def flown(path):
         return _flight_length(path, z0, params)
 
-    best = None
     misses = {}
+    solved = []
     for rule, fn in cands:
         T, path = _time_to_go(fn, v, flown)
         t, n, e, z, psi = _dubins_track(path, z0, wind, params, step_m, terrain)
         t, n, e, z, psi, contact = _truncate_at_contact(t, n, e, z, psi, terrain)
         miss = math.hypot(n[-1] - target[0], e[-1] - target[1])
         misses[rule] = miss
-        if best is None or miss < best[0]:
-            best = (miss, rule, T, path, (t, n, e, z, psi), contact)
+        solved.append((miss, rule, T, path, (t, n, e, z, psi), contact))
+    best = min(solved, key=lambda c: c[0])  # ties: the first
+    if turn and first_turn(best[3]) != turn:
+        # the candidates often tie (a turn-around either way ends on the same line): one
+        # that keeps the turn being flown wins within TURN_HYSTERESIS_MISS_M
+        keep = [c for c in solved if first_turn(c[3]) == turn
+                and c[0] <= best[0] + TURN_HYSTERESIS_MISS_M + TURN_HYSTERESIS_MISS_FRACTION
+                * best[0]]
+        if keep:
+            best = min(keep, key=lambda c: c[0])
     miss, rule, T, path, (t, n, e, z, psi), contact = best
 
     if margin < 0.0:
@@ -643,6 +676,7 @@ def dubins_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
                 "arrival_time_s": path.length_m / v,
                 "reaches_target": bool(_flight_length(path, z0, params) >= path.length_m),
                 "final_heading_rule": rule, "candidate_miss_m": misses,
+                "first_turn": first_turn(path),
                 "ground_contact": bool(contact),
                 "contact_ground_height_m": float(_terrain_heights(terrain, n[-1:], e[-1:])[0])},
     )
@@ -812,7 +846,7 @@ _INTO_WIND_SCAN = 12  # aim points scanned on each side of the target
 
 def into_wind_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
                        config: PlannerConfig, terrain: Heightfield | None = None, *,
-                       final_leg_s: float = INTO_WIND_FINAL_LEG_S) -> Plan:
+                       final_leg_s: float = INTO_WIND_FINAL_LEG_S, turn: int = 0) -> Plan:
     """Land short but into the wind: the best effort when no approach via the FAP is left.
 
     The into-wind Dubins path (:func:`dubins_fallback`, ``final_heading="into_wind"``) is
@@ -825,19 +859,20 @@ def into_wind_fallback(state: GuidanceState, target_ne, wind_ne, params: Kinemat
     current distance + 4 ρ works, the same search without the final leg, and failing
     that the into-wind Dubins path aimed at the target.  ``predicted_miss_m`` is to the
     real target; ``extras["aim_point_ne"]`` is the point aimed at and
-    ``extras["short_by_m"]`` = s.
+    ``extras["short_by_m"]`` = s.  ``turn`` is passed on to every Dubins path it tries
+    (:func:`dubins_fallback`).
     """
     target = _as_point(target_ne, "target_ne")
     wind, _ = planning_wind(wind_ne, params, config.high_wind_factor)
     w = math.hypot(wind[0], wind[1])
     if w <= 1e-9:
-        return dubins_fallback(state, target, wind_ne, params, config, terrain)
+        return dubins_fallback(state, target, wind_ne, params, config, terrain, turn=turn)
     down = np.array([wind[0], wind[1]]) / w
     z_need = params.v_z_mps * final_leg_s
 
     def attempt(s: float):
         p = dubins_fallback(state, target + s * down, wind_ne, params, config, terrain,
-                            final_heading="into_wind")
+                            final_heading="into_wind", turn=turn)
         t_arr = float(p.extras["arrival_time_s"])
         ok = bool(p.extras["reaches_target"]) and float(
             np.interp(t_arr, p.path.t_s, p.path.altitude_m)) >= z_need
@@ -863,9 +898,9 @@ def into_wind_fallback(state: GuidanceState, target_ne, wind_ne, params: Kinemat
             # into-wind path aimed at the target (still into the wind, not the closest)
             if final_leg_s > 0.0:
                 return into_wind_fallback(state, target, wind_ne, params, config, terrain,
-                                          final_leg_s=0.0)
+                                          final_leg_s=0.0, turn=turn)
             return dubins_fallback(state, target, wind_ne, params, config, terrain,
-                                   final_heading="into_wind")
+                                   final_heading="into_wind", turn=turn)
         s_best, best = found[0]
         lo = s_best - math.copysign(hi / _INTO_WIND_SCAN, s_best)  # infeasible, nearer 0
         for _ in range(8):

@@ -639,8 +639,12 @@ class Flight:
         t_call = time.perf_counter()
         # a best-effort approach (reach_rule "fap") keeps its final-heading rule
         rule = s.active.plan.extras.get("best_effort")
+        # the refresh keeps the turn being flown unless the other way is much shorter
+        # (fallback.TURN_HYSTERESIS_RAD: a turn-around re-solved every second flips)
+        turn = int(s.active.plan.extras.get("first_turn", 0))
         newp = (into_wind_fallback if rule == "into_wind" else dubins_fallback)(
-            pred, self.target, (west[0], west[1]), fs.kinematics, fs.planner, fs.terrain)
+            pred, self.target, (west[0], west[1]), fs.kinematics, fs.planner, fs.terrain,
+            turn=turn)
         newp = dataclasses.replace(
             newp, solve_time_s=time.perf_counter() - t_call, reason="Dubins refresh",
             extras={**newp.extras, "best_effort": rule} if rule else newp.extras)
@@ -710,7 +714,10 @@ class Flight:
         newp = self._solve(s.t, pred, reason, prev, quick=quick)
         s.last_replan = s.t
         if newp is None or (reason == ReplanReason.PERIODIC and not regime_changed
-                            and newp.kind not in _FLOWN_BY_PERIODIC):
+                            and newp.kind not in _FLOWN_BY_PERIODIC
+                            and not (rp.periodic_fallback
+                                     and newp.kind == PlanKind.DUBINS
+                                     and newp.altitude_margin_m < 0.0)):
             # a periodic refresh found nothing better: keep flying the plan
             self._event(s.t, EventKind.PERIODIC_REPLAN, "kept the current plan")
             return
@@ -766,6 +773,12 @@ class Flight:
                 s.active.align_yaw = (math.atan2(-s.wind_lp[1], -s.wind_lp[0])
                                       if CALM_WIND_MPS <= w_mag <= tk.align_max_wind_mps
                                       else None)
+            elif (tk.align_dubins_height_m > 0.0 and nav.height_m < tk.align_dubins_height_m
+                  and s.active.plan.kind == PlanKind.DUBINS):
+                w_mag = math.hypot(s.wind_lp[0], s.wind_lp[1])
+                s.active.align_yaw = (math.atan2(-s.wind_lp[1], -s.wind_lp[0])
+                                      if w_mag >= CALM_WIND_MPS else None)
+                s.active.align_off = math.radians(tk.align_dubins_max_off_deg)
             s.active.v_air = self.fs.kinematics.v_ss_mps
             if self.polar is not None and s.glide_ds > 0.0:
                 # under the glide brake the vehicle flies slower: the crab for its airspeed

@@ -46,10 +46,14 @@ class ActivePlan:
     align_yaw : float or None
         When set, the desired yaw over the whole horizon (facing into the wind,
         ``TrackingSettings.align_height_m``), rad.
+    align_off : float
+        With ``align_yaw``: 0 faces it exactly; > 0 turns the tracked yaw only as far as
+        needed to be within this of it (``TrackingSettings.align_dubins_max_off_deg``), rad.
     """
 
     __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
-                 "wind_now", "v_air", "cross_limit", "final_dir", "align_yaw")
+                 "wind_now", "v_air", "cross_limit", "final_dir", "align_yaw",
+                 "align_off")
 
     def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95):
         self.plan = plan
@@ -72,6 +76,7 @@ class ActivePlan:
         self.cross_limit = cross_limit
         self.final_dir = None
         self.align_yaw = None
+        self.align_off = 0.0
         if plan.kind == PlanKind.BEZIER and self.t.size > N_FINAL_APPROACH:
             self.fap_time = float(self.t[-N_FINAL_APPROACH])
             d = np.array([self.n[-1] - self.n[-N_FINAL_APPROACH],
@@ -108,7 +113,16 @@ class ActivePlan:
         """
         base = self.desired.at(ts)
         if self.align_yaw is not None:  # TrackingSettings.align_height_m
-            return base + wrap_angle(self.align_yaw - base)
+            if self.align_off <= 0.0:
+                return base + wrap_angle(self.align_yaw - base)
+            # at most align_off off the wind: the tracked yaw, turned only as far as that
+            y = self._tracked(ts, base)
+            off = wrap_angle(y - self.align_yaw)
+            return y - off + np.clip(off, -self.align_off, self.align_off)
+        return self._tracked(ts, base)
+
+    def _tracked(self, ts, base):
+        """The desired yaw of :meth:`__call__` without the alignment, rad."""
         if self.wind_now is None:
             return base + self.corr
         vn = np.interp(ts, self.t, self.vn)

@@ -90,6 +90,17 @@ class ReplanSettings:
     dubins_refresh : bool
         Once on the Dubins fallback, re-solve it every ``replan_period_s`` from the
         predicted state with the newest wind estimate (the paper stops planning).
+    periodic_fallback : bool
+        A periodic replan that finds no Bézier path and a negative Eq. 12 altitude
+        margin (the planner's Dubins fallback; not a best-effort approach with a margin
+        left) switches to that fallback instead of
+        keeping the plan being flown: that plan was made in an older wind estimate, and
+        with the target out of reach even on the direct turn and glide it carries the
+        vehicle on towards an FAP it can no longer reach, often downwind of the target
+        where a strong wind then holds it; the Dubins path heads for the target now, and
+        with ``dubins_resume`` Bézier planning comes back when the margin does.  False:
+        the plan is kept (the rule of ``replan_period_s``).  ``paper-flat``, 4 seeds:
+        docs/benchmarks.md.
     dubins_resume : bool
         With ``dubins_refresh``: each refresh first runs the Bézier planner from the
         predicted state, and a Bézier plan found there replaces the Dubins path and
@@ -113,6 +124,7 @@ class ReplanSettings:
     keep_bezier: bool = False
     dubins_refresh: bool = True
     dubins_resume: bool = True
+    periodic_fallback: bool = True
 
 
 @dataclass(frozen=True)
@@ -156,6 +168,17 @@ class TrackingSettings:
     align_max_wind_mps : float
         Strongest wind estimate the alignment acts in, m/s (in a stronger wind the
         final approach, laid into it, already faces it within the crab).
+    align_dubins_height_m : float
+        On the Dubins fallback, below this sensed height above the ground, the vehicle
+        turns to face into the (crab-filtered) wind estimate whatever its strength: the
+        fallback's free final heading is the one that reaches farthest, often across
+        the wind, and in the last seconds the heading changes the miss far less than it
+        changes the landing; 0: off, m.
+    align_dubins_max_off_deg : float
+        How far off the wind that alignment leaves the vehicle: the tracked yaw is turned
+        only as far as needed to be within this of it (a landing within 45° counts as
+        into the wind, ``results.INTO_WIND_TOLERANCE_DEG``); 0: face the wind exactly,
+        degrees.
     """
 
     cross_track_lookahead_m: float = 5.0
@@ -167,6 +190,8 @@ class TrackingSettings:
     crab_cross_limit: float = 0.95
     align_height_m: float = 10.0
     align_max_wind_mps: float = 3.0
+    align_dubins_height_m: float = 10.0
+    align_dubins_max_off_deg: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -396,7 +421,8 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
                  "keep_bezier": False, "dubins_refresh": False, "dubins_resume": False,
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
                  "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0,
-                 "glide_reserve_along_m": 0.0, "align_height_m": 0.0},
+                 "glide_reserve_along_m": 0.0, "align_height_m": 0.0,
+                 "align_dubins_height_m": 0.0, "periodic_fallback": False},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
                  "fap_aware_fallback": False, **SHARED_PLANNER})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
