@@ -102,15 +102,22 @@ def test_predicted_state_is_the_kinematic_model_integrated_over_the_lead(r_yaw):
     assert -math.pi < p.heading_rad <= math.pi
 
 
-def test_periodic_refreshes_replace_a_bezier_plan_only_by_a_bezier_or_drift_plan():
+@pytest.mark.parametrize("periodic_fallback", [False, True])
+def test_periodic_refreshes_replace_a_bezier_plan_only_by_a_bezier_or_drift_plan(
+        periodic_fallback):
     """Sec. II.D "a previous valid path may be kept": a periodic refresh (quick, or in full
     once the plan is older than full_refresh_after_s) that finds no Bézier path keeps the
-    plan being flown instead of switching to a fallback."""
+    plan being flown instead of switching to a fallback; with ``periodic_fallback`` (the
+    default) except for the Dubins fallback of a negative Eq. 12 margin, the target out of
+    reach (tests/sim/test_dubins_endings.py)."""
     n_periodic = 0
     for seed in (3, 4, 5, 6):
-        r = simulate(_gusty(seed=seed, full_refresh_after_s=1.5))
+        r = simulate(_gusty(seed=seed, full_refresh_after_s=1.5,
+                            periodic_fallback=periodic_fallback))
         for prev, rec in zip(r.plans, r.plans[1:]):
             if rec.reason == ReplanReason.PERIODIC and prev.plan.kind == "bezier":
                 n_periodic += 1
-                assert rec.plan.kind in ("bezier", "drift")
+                assert rec.plan.kind in ("bezier", "drift") or (
+                    periodic_fallback and rec.plan.kind == "dubins"
+                    and rec.plan.altitude_margin_m < 0.0)
     assert n_periodic >= 10

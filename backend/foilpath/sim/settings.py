@@ -173,7 +173,9 @@ class TrackingSettings:
         turns to face into the (crab-filtered) wind estimate whatever its strength: the
         fallback's free final heading is the one that reaches farthest, often across
         the wind, and in the last seconds the heading changes the miss far less than it
-        changes the landing; 0: off, m.
+        changes the landing; 0: off, m.  Default 10 m with a 30° cap (below):
+        ``paper-flat`` (4 seeds) landings into the wind 87 → 90.5 %, CEP50 and CEP90
+        within 0.3 m (facing the wind exactly cost 0.5 m of CEP50; docs/benchmarks.md).
     align_dubins_max_off_deg : float
         How far off the wind that alignment leaves the vehicle: the tracked yaw is turned
         only as far as needed to be within this of it (a landing within 45° counts as
