@@ -98,10 +98,13 @@ start heading by ±45° when the turn has just reversed, so a quarter-turn band 
 a light-wind draw (``paper-flat`` seed 78 run 122) flip at every refresh and fly away
 from the target (151 m miss; 31 m with half a turn)."""
 
+# With a preferred first turn, dubins_fallback keeps the final-heading candidate that
+# starts with it while its predicted miss is within TURN_HYSTERESIS_MISS_M +
+# TURN_HYSTERESIS_MISS_FRACTION times the best candidate's miss.
 TURN_HYSTERESIS_MISS_M = 2.0
+"""Absolute part of the candidates' miss tolerance under a preferred turn, m."""
 TURN_HYSTERESIS_MISS_FRACTION = 0.1
-"""With a preferred first turn, :func:`dubins_fallback` keeps the final-heading candidate
-that starts with it while its predicted miss is within 2 m + 10 % of the best one's."""
+"""Relative part of it, fraction of the best candidate's predicted miss."""
 
 _TURN_SEARCH_REVOLUTIONS = 2.0  # longest turn searched for the Eq. (12) alignment
 _TURN_SEARCH_DPSI = 0.01  # heading step of the alignment scan, rad

@@ -767,17 +767,16 @@ class Flight:
             west = self.est.estimate()
             _low_pass(s.wind_lp, west, self.a_lp)
             s.active.wind_now = (s.wind_lp[0], s.wind_lp[1])
+            # facing into the (crab-filtered) estimate near the ground: on a Bézier final
+            # approach in a light wind, or on the Dubins path within a cap
+            w_mag = math.hypot(s.wind_lp[0], s.wind_lp[1])
+            into = math.atan2(-s.wind_lp[1], -s.wind_lp[0]) if w_mag >= CALM_WIND_MPS else None
             if (tk.align_height_m > 0.0 and nav.height_m < tk.align_height_m
                     and s.active.final_dir is not None and s.t >= s.active.fap_time):
-                w_mag = math.hypot(s.wind_lp[0], s.wind_lp[1])
-                s.active.align_yaw = (math.atan2(-s.wind_lp[1], -s.wind_lp[0])
-                                      if CALM_WIND_MPS <= w_mag <= tk.align_max_wind_mps
-                                      else None)
+                s.active.align_yaw = into if w_mag <= tk.align_max_wind_mps else None
             elif (tk.align_dubins_height_m > 0.0 and nav.height_m < tk.align_dubins_height_m
                   and s.active.plan.kind == PlanKind.DUBINS):
-                w_mag = math.hypot(s.wind_lp[0], s.wind_lp[1])
-                s.active.align_yaw = (math.atan2(-s.wind_lp[1], -s.wind_lp[0])
-                                      if w_mag >= CALM_WIND_MPS else None)
+                s.active.align_yaw = into
                 s.active.align_off = math.radians(tk.align_dubins_max_off_deg)
             s.active.v_air = self.fs.kinematics.v_ss_mps
             if self.polar is not None and s.glide_ds > 0.0:
