@@ -177,6 +177,61 @@ def test_margin_in_wind_matches_time_stepping(n0, e0, psi0, wspeed, wdir):
         _simulated_margin(st_, TARGET, w), abs=0.01)
 
 
+def _turn_then_glide_still_air(n0, e0, psi0, z0, target):
+    """Closed form of "turn at once at psi_dot_max, then glide" in still air, best of both
+    directions (test_margin_heading_away_still_air_matches_turn_geometry): in the frame of
+    the vehicle (heading north at the origin; mirrored for a left turn) the turn circle's
+    centre is (0, rho), the tangent length l = sqrt(|x_t - c|^2 - rho^2), the turn angle
+    theta = atan2(ve, vn) + atan2(rho, l) (mod 2 pi).  -inf for a direction whose circle
+    holds the target (no tangent: the turn never aims at it)."""
+    rho = V / OM
+    dn, de = target[0] - n0, target[1] - e0
+    fwd = dn * math.cos(psi0) + de * math.sin(psi0)
+    right = -dn * math.sin(psi0) + de * math.cos(psi0)
+    best = -math.inf
+    for side in (right, -right):
+        vn, ve = fwd, side - rho
+        q = vn * vn + ve * ve - rho * rho
+        if q <= 0.0:
+            continue
+        tangent = math.sqrt(q)
+        theta = (math.atan2(ve, vn) + math.atan2(rho, tangent)) % (2 * math.pi)
+        best = max(best, z0 - (VZ + KYR * OM) * theta / OM - VZ * tangent / V)
+    return best
+
+
+def test_margin_target_inside_the_turn_circle_takes_a_straight_leg_first():
+    """Still air, heading north, target 15 m away behind on the right, inside the right
+    turn circle (|x_t - c| = 7.2 m < rho = 9.9 m): turning at once, only the left turn
+    the long way ever aims at the target.  Eq. (12) then also tries a straight leg of s
+    seconds (fallback.STRAIGHT_FIRST_S) before the turn; the margin must be the best of
+    those straight-turn-glide paths in closed form (the leg costs V_z s), 14 m above
+    that of the immediate turn."""
+    from foilpath.guidance.fallback import STRAIGHT_FIRST_S
+
+    z0, target = 80.0, (-6.0, 14.0)
+    immediate = _turn_then_glide_still_air(0.0, 0.0, 0.0, z0, target)
+    expected = max([immediate] + [_turn_then_glide_still_air(V * s, 0.0, 0.0, z0 - VZ * s,
+                                                             target)
+                                  for s in STRAIGHT_FIRST_S])
+    m = altitude_margin(GuidanceState(0.0, 0.0, z0, 0.0), target, (0.0, 0.0), P)
+    assert m == pytest.approx(expected, abs=1e-6)
+    assert m > immediate + 10.0
+
+
+def test_margin_near_the_target_in_wind_is_not_a_shortfall():
+    """The state of a `paper`-profile replan (paper-flat, seed 2014, run 6): 5.2 m from
+    the target at 80.8 m, in a 3.2 m/s wind.  The immediate turn passes the target at
+    3 m without aiming at it and aims only after a revolution, 28 m away, which gave
+    z_mar = -1.9 m and a Dubins path that landed 84 m off.  A revolution costs
+    (V_z + k_yr w) 2 pi / w = 55 m, so the vehicle cannot be short of a target it is
+    circling over: with the straight leg first the margin is positive, and below z."""
+    st_ = GuidanceState(4.940366484993376, -1.4720065173923116, 80.77519857210923,
+                        -2.4420714992730446)
+    m = altitude_margin(st_, TARGET, (3.21, 0.36), P)
+    assert 80.77 - (VZ + KYR * OM) * 2 * math.pi / OM < m < 80.77
+
+
 def test_margin_edge_cases():
     st_ = GuidanceState(0.0, 0.0, 55.0, 1.0)
     assert altitude_margin(st_, TARGET, (2.0, 1.0), P) == 55.0  # over the target

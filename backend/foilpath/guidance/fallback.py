@@ -305,8 +305,44 @@ def _alignment_time(p0, psi0: float, sigma: int, target, wind, params: Kinematic
     return float(brentq(err, ts[i], ts[i + 1], xtol=1e-10))
 
 
+STRAIGHT_FIRST_S = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
+"""Straight legs (s) flown before the turn of Eq. (F3) when the target is near (within
+:data:`STRAIGHT_FIRST_RADII` turn radii).  A target inside the turn circle cannot be
+aimed at by turning at once: the ground track circles around it (seed 2014 run 6 of
+``paper-flat``, ``paper`` profile: 5 m from the target at 81 m, the turn passes it at 3 m
+and aims at it only after a revolution, 28 m away: z_mar -1.9 m), while a short straight
+first takes the target out of the circle and the turn back reaches it (z_mar +31 m)."""
+
+STRAIGHT_FIRST_RADII = 2.5
+"""Distance to the target, in still-air turn radii V_ss / psi_dot_max, below which the
+straight-first turns of :data:`STRAIGHT_FIRST_S` are also tried by Eq. (F3)."""
+
+
 def _margin(p0, z0: float, psi0: float, target, wind, params: KinematicParams) -> tuple:
-    """Eq. (F3) for the better turn direction; returns (z_mar, t_a, sigma, p(t_a))."""
+    """Eq. (F3) for the better turn direction; returns (z_mar, t_a, sigma, p(t_a)).
+
+    Near the target the turns after a straight leg of :data:`STRAIGHT_FIRST_S` are tried
+    too and the best margin is kept (a straight-turn-straight path, flyable, so the
+    margin stays a lower bound on that of the best path; t_a, sigma and p(t_a) then
+    describe the turn after the straight leg)."""
+    best = _margin_turn(p0, z0, psi0, target, wind, params)
+    v, om = params.v_ss_mps, params.yaw_rate_max_rad_s
+    d0 = math.hypot(target[0] - p0[0], target[1] - p0[1])
+    if d0 >= STRAIGHT_FIRST_RADII * v / om or best[1] == 0.0:
+        return best  # far from the target, or aimed at it already
+    gn = v * math.cos(psi0) + float(wind[0])
+    ge = v * math.sin(psi0) + float(wind[1])
+    for s in STRAIGHT_FIRST_S:
+        ps = (p0[0] + gn * s, p0[1] + ge * s)
+        cand = _margin_turn(ps, z0 - params.v_z_mps * s, psi0, target, wind, params)
+        if cand[0] > best[0]:
+            best = cand
+    return best
+
+
+def _margin_turn(p0, z0: float, psi0: float, target, wind, params: KinematicParams) -> tuple:
+    """Eq. (F3): a turn at once (the better direction), then the glide;
+    (z_mar, t_a, sigma, p(t_a))."""
     v, vz, om = params.v_ss_mps, params.v_z_mps, params.yaw_rate_max_rad_s
     sink_turn = vz + params.k_yr_m_per_rad * om
     d0 = math.hypot(target[0] - p0[0], target[1] - p0[1])

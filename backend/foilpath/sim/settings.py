@@ -256,13 +256,16 @@ class GlideSettings:
     reserve_along_m : float
         The reserve is at least this *distance* along the final approach, converted to
         height by the straight glide over the ground in the planning wind,
-        V_z · d / (V_ss − |W|) (the same height buys less distance into a strong wind),
-        and at most ``reserve_max_m``; 0 switches the distance form off (the reserve is
-        then ``reserve_m``).  14 m: 7.6 m of height in calm air, 15 m at half the
-        airspeed, 30 m at 0.75 V_ss, the 40 m cap above 0.8 V_ss (docs/benchmarks.md,
-        bench-campaign), m.
+        V_z · d / max(V_ss − |W|, 0.25 V_ss) (the same height buys less distance into a
+        strong wind; the floor keeps it finite), and at most ``reserve_max_m``; 0
+        switches the distance form off (the reserve is then ``reserve_m``).  14 m: 7.6 m
+        of height in calm air, 15 m at half the airspeed, 30.4 m from 0.75 V_ss on (the
+        floor's bound, V_z · 14 m / (0.25 V_ss), is below the 40 m cap for the
+        reference vehicle; docs/benchmarks.md, bench-campaign), m.
     reserve_max_m : float
-        Cap of the distance form's height, m (40: with the 4 s final approach of the
+        Cap of the distance form's height, m (40, above the 30.4 m the speed floor
+        allows the reference vehicle, so it does not bind there; with the 4 s final
+        approach of the
         ``foilpath`` planner a strong wind's FAP lies a few metres from the target, and
         the glide-slope brake spends the reserve there, backing onto the target in a
         headwind above the braked airspeed; a 20 m cap with a 10 s final approach gave
@@ -395,7 +398,7 @@ FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, "downwind_excursi
 at most 30 m (the paper's 60 ft = 18.3 m leaves the glide-slope brake too short a leg to
 spend the reserve on in light wind; a fixed 30 m takes 40 s in a 0.9 V_ss wind, more
 than a 500 ft hand-off lasts; in a strong wind the FAP is then a few metres from the
-target and the reserve, up to 40 m, is spent there by the glide-slope brake, backing
+target and the reserve, up to 30.4 m, is spent there by the glide-slope brake, backing
 onto the target in a headwind above the braked airspeed); the curves run at most
 max(4 m, 4 (V_ss − W)²) downwind of the FAP (54 m at 0.5 V_ss, 9 m at 0.8 V_ss): a plan
 that burns its height downwind of the target in a strong wind is the one a strengthening
