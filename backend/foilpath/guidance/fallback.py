@@ -29,7 +29,11 @@ Altitude margin, Eq. (12), with z_turn = (V_z + k_yr omega) t_a from Eq. (6):
     z_mar = z_0 - (V_z + k_yr omega) t_a - V_z |x_t - p(t_a)| / V_g(t_a)       (F3)
 
 t_a is the first time the air heading equals the crab heading (F1) for the ground course
-p(t) -> x_t, i.e. the ground velocity points at the target.
+p(t) -> x_t, i.e. the ground velocity points at the target.  Near the target (within
+``STRAIGHT_FIRST_RADII`` turn radii) (F3) is also evaluated after a straight leg of s
+seconds, from p_0 + (W + V u(psi_0)) s and z_0 - V_z s, for s in ``STRAIGHT_FIRST_S``,
+and the best margin kept: a target inside the turn circle is aimed at only after the
+long way round or a revolution otherwise.
 
 High wind (Sec. II.E): if |W| >= V the wind is planned as
 
@@ -311,7 +315,7 @@ STRAIGHT_FIRST_S = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
 aimed at by turning at once: the ground track circles around it (seed 2014 run 6 of
 ``paper-flat``, ``paper`` profile: 5 m from the target at 81 m, the turn passes it at 3 m
 and aims at it only after a revolution, 28 m away: z_mar -1.9 m), while a short straight
-first takes the target out of the circle and the turn back reaches it (z_mar +31 m)."""
+first takes the target out of the circle and the turn back reaches it (z_mar +34 m)."""
 
 STRAIGHT_FIRST_RADII = 2.5
 """Distance to the target, in still-air turn radii V_ss / psi_dot_max, below which the
@@ -382,7 +386,10 @@ def altitude_margin(state: GuidanceState, target_ne, wind_ne, params: KinematicP
     The distance of the glide is measured from the end of the turn (the paper writes
     the current position; the two agree when no turn is needed).  Both turn directions
     are tried and the larger margin is returned (normally the shorter turn; the other
-    one matters when the target lies inside the turn circle).
+    one matters when the target lies inside the turn circle).  Within
+    ``STRAIGHT_FIRST_RADII`` turn radii of the target the same turns after a straight
+    leg of ``STRAIGHT_FIRST_S`` seconds are tried too: a target inside the turn circle
+    is otherwise aimed at only the long way round or after a revolution.
 
     Parameters
     ----------

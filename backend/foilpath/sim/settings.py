@@ -265,11 +265,10 @@ class GlideSettings:
     reserve_max_m : float
         Cap of the distance form's height, m (40, above the 30.4 m the speed floor
         allows the reference vehicle, so it does not bind there; with the 4 s final
-        approach of the
-        ``foilpath`` planner a strong wind's FAP lies a few metres from the target, and
-        the glide-slope brake spends the reserve there, backing onto the target in a
-        headwind above the braked airspeed; a 20 m cap with a 10 s final approach gave
-        CEP90 31.0 m against 29.4 m, docs/benchmarks.md).
+        approach of the ``foilpath`` planner a strong wind's FAP lies a few metres from
+        the target, and the glide-slope brake spends the reserve there, backing onto the
+        target in a headwind above the braked airspeed; a 20 m cap with a 10 s final
+        approach gave CEP90 31.0 m against 29.4 m, docs/benchmarks.md).
     steering_priority : bool
         The symmetric deflection is at most 1 − |δ_a|, so the MPC's turn command is
         never clipped away by the brakes (with both brakes at full the vehicle cannot
