@@ -4,6 +4,7 @@ instead of hundreds of inline plans, flags for high wind and fallbacks, ``--vers
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -110,13 +111,13 @@ def test_simulate_prints_a_summary_and_events_on_request(scenario, capsys):
     assert main(["simulate", str(scenario)]) == 0
     out = capsys.readouterr().out
     assert len(out.splitlines()) <= 5 and "@" not in out
-    assert "plans: bezier1 x" in out and "by reason: initial x1" in out
+    assert "plans: bezier1 x" in out and "by reason: " in out and "initial x1" in out
     assert "-0.0" not in out and "horizontal miss" in out
     assert main(["simulate", str(scenario), "--events"]) == 0
     full = capsys.readouterr().out
-    plan_lines = [ln for ln in full.splitlines() if "periodic " in ln and " s  " in ln]
+    plan_lines = [ln for ln in full.splitlines() if re.match(r"\s+\d+\s+[\d.]+ s  ", ln)]
     n_plans = int(out.split(" plans:")[0].split()[-1])
-    assert len(plan_lines) >= n_plans - 1
+    assert len(plan_lines) == n_plans  # one numbered line per plan
     assert "ground contact" in full and "-0.0" not in full
 
 

@@ -83,7 +83,9 @@ def test_viewer_fields(nominal):
     plans = doc["plans"]
     assert plans[0]["active_from_s"] == 0.0
     for p in plans[1:]:
-        assert p["active_from_s"] == pytest.approx(p["t_s"] + lead, abs=1e-3)
+        # the hand-over to the homing approach acts at once, from where the vehicle is
+        lag = 0.0 if p["reason"] == "homing" else lead
+        assert p["active_from_s"] == pytest.approx(p["t_s"] + lag, abs=1e-3)
     assert doc["target"] == {"north_m": 0.0, "east_m": 0.0, "ground_elevation_m": 0.0,
                              "height_datum": "target ground"}
     assert doc["timed_out"] is False and doc["impact"] is not None
@@ -106,5 +108,7 @@ def test_summary_counts_plans_instead_of_listing_them(nominal):
     assert len(text.splitlines()) <= 4 and "@" not in text
     kinds, reasons = r.plan_counts()
     assert f"{len(r.plans)} plans: bezier1 x{kinds['bezier1']}" in text
-    assert f"periodic x{reasons['periodic']}" in text and "initial x1" in text
+    for reason, n in reasons.items():
+        assert f"{reason} x{n}" in text
+    assert "initial x1" in text
     assert "-0.0" not in text

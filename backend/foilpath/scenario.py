@@ -367,6 +367,10 @@ class GuidanceSpec(_Model):
     glide_energy_gain_per_m: float | None = Field(None, ge=0.0, le=10.0)
     glide_energy_deadband_m: float | None = Field(None, ge=0.0, le=100.0)
     glide_energy_max_brake: float | None = Field(None, ge=0.0, le=1.0)
+    glide_homing_wind_ratio: float | None = Field(None, ge=0.0, le=5.0)
+    glide_homing_margin: float | None = Field(None, ge=0.0, le=0.9)
+    glide_homing_back: float | None = Field(None, ge=0.0, le=10.0)
+    glide_homing_max_height_m: float | None = Field(None, ge=0.0, le=10_000.0)
 
 
 class EstimatorSpec(_Model):

@@ -72,7 +72,7 @@ class PresetList(BaseModel):
 
 
 class PlanOut(_Open):
-    kind: Literal["bezier", "circle", "dubins", "spiral"] | str
+    kind: Literal["bezier", "circle", "dubins", "spiral", "drift", "homing"] | str
     n_curves: int
     path: dict[str, Any]
     predicted_miss_m: float | None

@@ -106,6 +106,7 @@ KIND_STYLES = {
     "dubins": KindStyle((230, 40, 200), True, "Dubins fallback (magenta, dashed)"),
     "spiral": KindStyle((255, 200, 0), True, "spiral (yellow, dashed)"),
     "drift": KindStyle((0, 185, 160), True, "high-wind drift approach (teal, dashed)"),
+    "homing": KindStyle((120, 200, 255), True, "homing approach (sky blue, dashed)"),
 }
 UNKNOWN_KIND = KindStyle((200, 200, 200), True, "other (grey, dashed)")
 

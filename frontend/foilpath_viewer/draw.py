@@ -104,7 +104,7 @@ def frame_camera(camera, view: View, **kw) -> None:
     camera.look_at = tuple(look)
 
 
-LABELLED_REASONS = ("initial", "tracking error", "circle retry", "dubins exit",
+LABELLED_REASONS = ("initial", "tracking error", "circle retry", "dubins exit", "homing",
                     "fallback entry", "fallback exit")
 """Plans whose activation gets a text label (periodic refreshes only get a marker)."""
 

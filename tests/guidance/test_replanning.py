@@ -61,8 +61,9 @@ def test_tracking_error_replans_fire_at_eq_14_threshold():
 def test_replans_start_from_the_state_one_second_ahead():
     """Each periodic replan is made from the state predicted ``replan_lead_s`` ahead;
     in steady wind that is where the flown vehicle is at that time (the plan's first
-    sample vs the 6DOF position then; without the lead the gap would be ~V_g · 1 s)."""
-    r = _flight(gusts=False)
+    sample vs the 6DOF position then; without the lead the gap would be ~V_g · 1 s).
+    The homing approach is off: it would take over at hand-off and make no replans."""
+    r = _flight(gusts=False, glide_homing_wind_ratio=0.0)
     h = r.histories
     lead = GuidanceSettings().replanning.replan_lead_s
     gaps, unled = [], []

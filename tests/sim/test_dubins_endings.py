@@ -19,7 +19,10 @@ def _fly(seed: int, index: int, **guidance):
     from foilpath.sim.closed_loop import simulate
 
     doc = load_campaign("paper-flat").with_overrides(seed=seed).to_json()
-    doc["base"].setdefault("guidance", {}).update(guidance)
+    # the Dubins endings as they were flown before the homing approach (which now takes
+    # most of these flights over first; docs/benchmarks.md)
+    doc["base"].setdefault("guidance", {}).update({"glide_homing_wind_ratio": 0.0,
+                                                   **guidance})
     return simulate(build(make_run_scenario(parse_campaign(doc, "dubins"), index, "bezier")))
 
 

@@ -74,7 +74,8 @@ def test_periodic_attempts_do_not_hold_off_the_eq_14_trigger():
     switch, not from the last periodic attempt (it used to be reset every second)."""
     fired = flights = 0
     for seed in (3, 4, 5, 6, 7):
-        r = simulate(_gusty(seed=seed, d_tol_m=3.0, d_0_m=1.0))
+        # the homing approach off: in a 4 m/s wind it takes over and replanning stops
+        r = simulate(_gusty(seed=seed, d_tol_m=3.0, d_0_m=1.0, glide_homing_wind_ratio=0.0))
         if r.plans[0].plan.kind != "bezier":
             continue  # no periodic refresh without a Bézier plan to refresh
         flights += 1

@@ -70,6 +70,7 @@ def test_a_vehicle_that_arrives_high_lands_nearer_with_glide_control():
     doc = load_scenario("paper-nominal").to_json()
     doc["planner"]["kinematics"] = {"v_z_mps": 4.11 * 1.08}
     doc["guidance"]["replan_period_s"] = 0.0
+    doc["guidance"]["glide_homing_wind_ratio"] = 0.0  # the Bézier final approach's brake
     doc["guidance"]["glide_control"] = False
     doc["guidance"]["glide_reserve_m"] = 0.0
     off = simulate(build(parse_scenario(doc)))
@@ -158,7 +159,8 @@ def test_energy_brake_takes_out_the_height_a_cut_turn_leaves_at_the_fap():
     out = {}
     for gain in (0.0, 0.1):
         doc["base"].setdefault("guidance", {}).update(
-            {"glide_steering_priority": True, "glide_energy_gain_per_m": gain})
+            {"glide_steering_priority": True, "glide_energy_gain_per_m": gain,
+             "glide_homing_wind_ratio": 0.0})  # the brakes of the Bézier plans
         camp = parse_campaign(doc, "energy")
         misses, ratios = [], []
         for i in (4, 6, 23, 39):

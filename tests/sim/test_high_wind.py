@@ -16,7 +16,7 @@ from foilpath.environment.terrain import Heightfield
 from foilpath.environment.wind import SteadyWind
 from foilpath.guidance.high_wind import drift_plan
 from foilpath.guidance.plan import GuidanceState, PlannerConfig
-from foilpath.scenario import build, load_scenario, reference_kinematics
+from foilpath.scenario import build, load_scenario, parse_scenario, reference_kinematics
 from foilpath.sim.closed_loop import FlightSetup, simulate
 from foilpath.sim.reference import ActivePlan
 
@@ -45,11 +45,19 @@ def test_crab_compensation_faces_the_wind_on_a_backward_drift():
 
 
 def test_embedded_high_wind_scenario_lands_near_the_target_into_the_wind():
-    """9 m/s (1.19 V_ss) from the south, hand-off 250 m upwind, 150 m up: was 75.5 m."""
+    """9 m/s (1.19 V_ss) from the south, hand-off 250 m upwind, 150 m up: was 75.5 m.
+    The drift approach flies until the homing approach takes over (measured 2026-12-22:
+    at 8 s, landing 0.0 m off; 9.6 m with the homing approach off)."""
     r = simulate(build(load_scenario("high-wind")))
     assert r.miss_distance_m <= 15.0
     assert _into_wind_deg(r) <= 45.0
-    assert all(rec.plan.kind == "drift" for rec in r.plans)
+    kinds = [rec.plan.kind for rec in r.plans]
+    assert all(k == "drift" for k in kinds[:-1]) and kinds[-1] in ("drift", "homing")
+    doc = load_scenario("high-wind").to_json()
+    doc["guidance"]["glide_homing_wind_ratio"] = 0.0
+    off = simulate(build(parse_scenario(doc)))
+    assert all(rec.plan.kind == "drift" for rec in off.plans)
+    assert off.miss_distance_m <= 15.0 and _into_wind_deg(off) <= 45.0
 
 
 def _setup(state, wind, seed=3, **kw):

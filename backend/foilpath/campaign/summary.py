@@ -274,7 +274,8 @@ def _group_order(dim: str) -> list[str]:
     return []
 
 
-_KIND_ORDER = ("bezier1", "bezier2", "bezier3", "circle", "dubins", "drift", "spiral")
+_KIND_ORDER = ("bezier1", "bezier2", "bezier3", "circle", "dubins", "drift", "homing",
+               "spiral")
 
 
 def breakdown_labels(r: RunRecord, v_ss_mps: float) -> dict:

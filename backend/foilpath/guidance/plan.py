@@ -23,6 +23,8 @@ class PlanKind(StrEnum):
     """The baseline guidance (foilpath.guidance.baseline), not the Bézier method."""
     DRIFT = "drift"
     """The high-wind approach (foilpath.guidance.high_wind: wind above the airspeed)."""
+    HOMING = "homing"
+    """The homing approach of the loop in a strong wind (foilpath.guidance.homing)."""
 
 
 PLAN_KINDS = tuple(k.value for k in PlanKind)
@@ -271,7 +273,7 @@ class Plan:
 
     Attributes
     ----------
-    kind : {"bezier", "circle", "dubins", "spiral", "drift"}
+    kind : {"bezier", "circle", "dubins", "spiral", "drift", "homing"}
     n_curves : int
         Number of chained cubic Bézier curves (0 for fallbacks).
     control_points : ndarray (n_curves, 4, 2)

@@ -16,7 +16,9 @@ default):
 2. :meth:`~Flight.sense` — true wind at the vehicle (mean profile + gusts), estimator,
    navigation sensors;
 3. :meth:`~Flight.replan` — plan switching, d_err, the replanning policy (Eq. 14,
-   periodic, circle retry, Dubins refresh);
+   periodic, circle retry, Dubins refresh); then, in a strong wind, the hand-over to the
+   homing approach (``GlideSettings.homing_wind_ratio``, :mod:`foilpath.guidance.homing`),
+   after which the homing law sets the yaw and both brakes and no more plans are made;
 4. :meth:`~Flight.reference` — cross-track correction and crab compensation of the
    desired yaw;
 5. :meth:`~Flight.control` — MPC (Eqs. 16-20) → asymmetric brake δ_a, flare → brake
@@ -51,6 +53,14 @@ from ..environment.sensors import NavSensors, SensorConfig, unwrap_near
 from ..environment.terrain import Heightfield, bilinear_height
 from ..environment.wind import SteadyWind, WindField
 from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
+from ..guidance.homing import (
+    HomingCommand,
+    homing_clear,
+    homing_command,
+    homing_plan,
+    homing_reachable,
+    turn_onto,
+)
 from ..guidance.plan import GuidanceState, Plan, PlanKind, PlannerConfig
 from ..guidance.planner import plan as bezier_plan
 from ..guidance.planner import warmup
@@ -95,6 +105,15 @@ longer than Eq. 12's direct turn and glide)."""
 
 _FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
+
+
+HOMING_START_HEIGHT_M = 20.0
+"""The hand-over to the homing approach is checked only above this height above the
+ground, m."""
+
+HOMING_MIN_HEIGHT_M = 15.0
+"""The homing approach is not taken over with less height than this left after the turn
+onto its heading, m (the plan being flown ends the flight)."""
 
 
 def _lp_gain(dt: float, tau_s: float) -> float:
@@ -334,6 +353,10 @@ class LoopState:
     d_err: float = 0.0
     t_flare: float | None = None
     glide_ds: float = 0.0
+    homing: bool = False
+    homing_check: float = -1.0
+    homing_ds: float = 0.0
+    homing_side: int = 1
     end: str | None = None
     impact: tuple | None = None
 
@@ -518,7 +541,7 @@ class Flight:
     def _commit(self, t_now: float, p: Plan, reason: ReplanReason,
                 d_err: float = math.nan) -> None:
         """Log a plan that will be flown (it takes over after the replanning lead)."""
-        active_from = t_now if reason == ReplanReason.INITIAL else (
+        active_from = t_now if reason in (ReplanReason.INITIAL, ReplanReason.HOMING) else (
             t_now + self.g.replanning.replan_lead_s)
         self.records.append(PlanRecord(t_now, reason, p, d_err, active_from_s=active_from))
         if reason == ReplanReason.DUBINS_REFRESH:
@@ -688,6 +711,8 @@ class Flight:
             s.active, s.pending = s.pending, None
             self.mpc.reset()
         s.d_err = s.active.d_err(s.t, nav.north_m, nav.east_m, nav.altitude_m)
+        if s.homing:
+            return  # the homing law flies the rest (Flight._homing)
         high_enough = nav.height_m > rp.replan_min_altitude_m
         if (s.bezier_planning_over and rp.dubins_refresh and s.pending is None
                 and s.active.kind == PlanKind.DUBINS
@@ -783,6 +808,11 @@ class Flight:
                 # under the glide brake the vehicle flies slower: the crab for its airspeed
                 ds_, vh_, _ = self.polar
                 s.active.v_air = float(np.interp(s.glide_ds, ds_, vh_))
+        if s.homing:
+            # the homing law sets the yaw and both brakes (GlideSettings.homing_wind_ratio)
+            cmd = self._homing(nav)
+            s.active.align_yaw, s.homing_ds = cmd.heading_rad, cmd.brake
+            s.active.align_off = 0.0
 
     def control(self, nav: Nav) -> float:
         """Stage 5: MPC → δ_a, the flare, actuators; the plant's inputs.  Returns δ_a."""
@@ -791,7 +821,7 @@ class Flight:
         cmd = self.cmd
         ds = 0.0
         if self.polar is not None:
-            ds = self._glide(nav)
+            ds = s.homing_ds if s.homing else self._glide(nav)
             if self.g.glide.steering_priority:
                 ds = min(ds, max(1.0 - abs(da), 0.0))
             s.glide_ds = ds
@@ -834,6 +864,64 @@ class Flight:
             self._event(s.t, EventKind.GLIDE_CONTROL, f"final approach: {dist:.1f} m to go "
                         f"from {nav.altitude_m:.1f} m (sensed), both brakes +{ds:.2f}")
         return ds
+
+    def _homing_check(self, nav: Nav) -> None:
+        """Hand over to the homing approach (``GlideSettings.homing_wind_ratio``;
+        :func:`~foilpath.guidance.homing.homing_reachable`), checked once a second: in a
+        wind estimate of at least that many V_ss, from the state after the turn onto the
+        law's heading, with the target in reach and the height spendable by the brakes."""
+        s, gl = self.s, self.g.glide
+        if s.t - s.homing_check < 1.0 - 1e-9:
+            return
+        s.homing_check = s.t
+        w = self._homing_wind()
+        wm = math.hypot(w[0], w[1])
+        if (wm < gl.homing_wind_ratio * self.fs.kinematics.v_ss_mps
+                or nav.height_m < HOMING_START_HEIGHT_M
+                or 0.0 < gl.homing_max_height_m < nav.height_m):
+            return
+        cmd = self._homing(nav)
+        kin = self.fs.kinematics
+        end = turn_onto(nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad,
+                        cmd.heading_rad, w, kin.v_ss_mps, kin.v_z_mps, kin.k_yr_m_per_rad,
+                        kin.yaw_rate_max_rad_s)
+        if end.altitude_m - (nav.altitude_m - nav.height_m) < HOMING_MIN_HEIGHT_M:
+            return
+        if not homing_reachable((self.target[0] - end.north_m, self.target[1] - end.east_m),
+                                end.altitude_m, w, self.polar, gl.max_brake,
+                                gl.homing_margin, gl.homing_back):
+            return
+        t_call = time.perf_counter()
+        args = ((nav.north_m, nav.east_m), nav.altitude_m, nav.yaw_rad, self.target,
+                (w[0], w[1]), self.polar, gl.max_brake, kin)
+        if not homing_clear(homing_plan(*args), self.fs.terrain,
+                            self.fs.planner.clearance_buffer_m):
+            return  # the law's glide would meet the terrain first: the plans go on
+        p = homing_plan(*args, self.fs.terrain, t_start=t_call)
+        self.solve_times.append(p.solve_time_s)
+        s.homing = True
+        s.bezier_planning_over = True
+        s.pending = None
+        self._commit(s.t, p, ReplanReason.HOMING, s.d_err)
+        s.active = self._active(p, s.t)  # at once: the law acts from this step on
+
+    def _homing_wind(self) -> tuple:
+        """The wind the homing approach flies in: the crab-filtered estimate
+        (``TrackingSettings.crab_filter_s``), or the estimate without crab compensation."""
+        if self.g.tracking.crab_compensation:
+            return (self.s.wind_lp[0], self.s.wind_lp[1])
+        w = self.est.estimate()
+        return (w[0], w[1])
+
+    def _homing(self, nav: Nav) -> HomingCommand:
+        """The homing law (:func:`~foilpath.guidance.homing.homing_command`) at the
+        sensed state in the crab-filtered wind estimate."""
+        s = self.s
+        cmd = homing_command((self.target[0] - nav.north_m, self.target[1] - nav.east_m),
+                             nav.altitude_m, nav.height_m, self._homing_wind(), self.polar,
+                             self.g.glide.max_brake, s.homing_side)
+        s.homing_side = cmd.side
+        return cmd
 
     def record(self, truth: tuple, nav: Nav, da: float) -> None:
         """Stage 6: history samples every ``history_every`` steps."""
@@ -894,6 +982,9 @@ class Flight:
             return False
         nav = self.sense(truth)
         self.replan(nav)
+        if (self.polar is not None and self.g.glide.homing_wind_ratio > 0.0
+                and self.g.method == "bezier" and not s.homing):
+            self._homing_check(nav)
         self.reference(nav)
         da = self.control(nav)
         self.record(truth, nav, da)

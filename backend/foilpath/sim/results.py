@@ -26,7 +26,7 @@ FALLBACK_KINDS = ("circle", "dubins")
 """Plan kinds that are fallbacks (no Bézier path was found).  ``drift`` (the high-wind
 approach) is a planned approach, not a fallback: it is flagged as high wind."""
 
-GROUND_PATH_KINDS = ("circle", "dubins", "drift")
+GROUND_PATH_KINDS = ("circle", "dubins", "drift", "homing")
 """Plan kinds whose path is followed down to the ground (no clearance over curves)."""
 
 
@@ -63,7 +63,7 @@ def predicted_miss_text(plan: Plan) -> str:
         return f"predicted altitude miss over the target {fmt(m, 2)} m"
     if plan.kind == "circle":
         return f"altitude margin |z_mar| {fmt(m, 1)} m (Eq. 12; circling over the target)"
-    if plan.kind in ("dubins", "drift", "spiral"):
+    if plan.kind in ("dubins", "drift", "spiral", "homing"):
         return f"predicted horizontal miss at ground contact {fmt(m, 1)} m"
     return f"predicted miss {fmt(m, 2)} m"
 
@@ -115,6 +115,8 @@ class ReplanReason(StrEnum):
     """The Dubins fallback re-solved from the predicted state."""
     DUBINS_EXIT = "dubins exit"
     """A Bézier plan found again while flying the Dubins fallback (``dubins_resume``)."""
+    HOMING = "homing"
+    """The loop handed over to the homing approach (``GlideSettings.homing_wind_ratio``)."""
 
 
 class EventKind(StrEnum):

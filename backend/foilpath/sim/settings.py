@@ -282,6 +282,23 @@ class GlideSettings:
         glide-slope brake; 0: off, 1/m.
     energy_deadband_m, energy_max_brake : float
         The dead band (m) and the largest deflection (in [0, 1]) of that brake.
+    homing_wind_ratio : float
+        In a wind estimate of at least this many V_ss the loop hands over from its plan to
+        the homing approach (:mod:`foilpath.guidance.homing`) once that reaches the target
+        (checked every second): from then on both brakes and the yaw come from the law
+        whose steady glide lands on the target, re-solved every step in the newest
+        estimate, and no more plans are made.  In a strong wind the brakes move the
+        vehicle's ground speed into the wind from V_ss − W to V_h(1) − W (7.56 → 4.48 m/s
+        of airspeed), so it can advance, hold or back while facing the wind, where a
+        Bézier plan burns height in loops that drift downwind.  Measured on the
+        ``paper-flat`` study (docs/benchmarks.md, bench-campaign).  0: off.
+    homing_margin : float
+        The hand-over needs the target in reach without brake with the offset scaled by
+        1 / (1 − this): a margin against a gust that strengthens the wind.
+    homing_back : float
+        The hand-over needs f(δ_max) ≥ −this · V_z(δ_max) (Eq. K2 of
+        :mod:`foilpath.guidance.homing`): a vehicle far upwind with height to spend keeps
+        its plan, whose loops spend it, until little zig-zag is left to fly.
     """
 
     control: bool = True
@@ -293,6 +310,10 @@ class GlideSettings:
     energy_gain_per_m: float = 0.1
     energy_deadband_m: float = 1.0
     energy_max_brake: float = 0.5
+    homing_wind_ratio: float = 0.35
+    homing_margin: float = 0.25
+    homing_back: float = 0.1
+    homing_max_height_m: float = 0.0
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
@@ -389,7 +410,8 @@ FOILPATH_GUIDANCE = {"profile": "foilpath"}
 """What the ``foilpath`` profile sets beyond the dataclass defaults (which are its own:
 among them the glide-slope brake on the final approach with an energy reserve planned
 into every Bézier plan: 14 m of final approach, 6-40 m of height; the energy brake
-before the FAP, 0.1 per metre above the plan; steering priority over both brakes)."""
+before the FAP, 0.1 per metre above the plan; steering priority over both brakes; the
+homing approach in a wind estimate from 0.35 V_ss on)."""
 
 FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, "downwind_excursion_gain": 4.0,
                     "downwind_excursion_min_m": 4.0, **SHARED_PLANNER}
@@ -426,7 +448,8 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
                  "cross_track_lookahead_m": 0.0, "crab_compensation": False,
                  "flare_height_m": 0.0, "glide_control": False, "glide_reserve_m": 0.0,
                  "glide_reserve_along_m": 0.0, "align_height_m": 0.0,
-                 "align_dubins_height_m": 0.0, "periodic_fallback": False},
+                 "align_dubins_height_m": 0.0, "periodic_fallback": False,
+                 "glide_homing_wind_ratio": 0.0},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
                  "fap_aware_fallback": False, **SHARED_PLANNER})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
