@@ -50,3 +50,29 @@ def test_below_the_wind_ratio_there_is_no_hand_over():
     b = _fly(-60.0, -40.0, 90.0, 0.0)
     assert [p.plan.kind for p in a.plans] == [p.plan.kind for p in b.plans]
     assert a.miss_distance_m == b.miss_distance_m
+
+
+def test_no_hand_over_when_the_laws_own_prediction_misses(monkeypatch):
+    """``make bench-highwind`` drop 5 (steady 9.6 m/s, 1.27 V_ss; 346 m from the target,
+    130 m up; the wind known exactly): the reach test from the state after the turn
+    passed, but the law flown in the kinematic model lands 170 m off, and flown it
+    landed 123.2 m off.  The hand-over now also asks the law's own prediction to land
+    within ``HOMING_MAX_PREDICTED_MISS_M``; the drift approach flies the drop (issue 13's
+    target: every steady-wind miss ≤ 40 m)."""
+    from foilpath.environment.terrain import Heightfield
+    from foilpath.environment.wind import SteadyWind
+    from foilpath.guidance.plan import GuidanceState
+    from foilpath.sim import closed_loop
+    from foilpath.sim.closed_loop import FlightSetup
+
+    fs = FlightSetup(name="hw-5", seed=1005, terrain=Heightfield.flat(), target_ne=(0.0, 0.0),
+                     state=GuidanceState(125.09562780965031, -322.6961622164371,
+                                         129.69642171600736, -0.6114660847511031),
+                     mean_wind=SteadyWind(-4.308957086425153, 8.58247419252462),
+                     estimator={"kind": "true"})
+    r = simulate(fs)
+    assert r.miss_distance_m <= 40.0
+    monkeypatch.setattr(closed_loop, "HOMING_MAX_PREDICTED_MISS_M", float("inf"))
+    loose = simulate(fs)
+    assert "homing" in [p.plan.kind for p in loose.plans]
+    assert loose.miss_distance_m > 100.0

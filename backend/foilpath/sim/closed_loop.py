@@ -111,6 +111,13 @@ HOMING_START_HEIGHT_M = 20.0
 """The hand-over to the homing approach is checked only above this height above the
 ground, m."""
 
+HOMING_MAX_PREDICTED_MISS_M = 10.0
+"""The hand-over also needs the law's own prediction (``guidance.homing.homing_plan``: the
+law flown in the kinematic model in the current estimate, the turns included) to land
+within this of the target, m: the reach test of Eq. K2 from the state after the turn
+can pass where the law then fails (``make bench-highwind`` drop 5: 9.6 m/s, 346 m from
+the target, predicted 170 m off, flown 123 m off)."""
+
 HOMING_MIN_HEIGHT_M = 15.0
 """The homing approach is not taken over with less height than this left after the turn
 onto its heading, m (the plan being flown ends the flight)."""
@@ -894,8 +901,10 @@ class Flight:
         t_call = time.perf_counter()
         args = ((nav.north_m, nav.east_m), nav.altitude_m, nav.yaw_rad, self.target,
                 (w[0], w[1]), self.polar, gl.max_brake, kin)
-        if not homing_clear(homing_plan(*args), self.fs.terrain,
-                            self.fs.planner.clearance_buffer_m):
+        flat = homing_plan(*args)
+        if flat.predicted_miss_m > HOMING_MAX_PREDICTED_MISS_M:
+            return  # the law, flown in the model in this wind, would not land on the target
+        if not homing_clear(flat, self.fs.terrain, self.fs.planner.clearance_buffer_m):
             return  # the law's glide would meet the terrain first: the plans go on
         p = homing_plan(*args, self.fs.terrain, t_start=t_call)
         self.solve_times.append(p.solve_time_s)
