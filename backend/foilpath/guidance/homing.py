@@ -59,7 +59,7 @@ import numpy as np
 from ..environment.terrain import Heightfield
 from ..geometry.angles import wrap_angle
 from ..vehicle.parameters import KinematicParams
-from .fallback import _fallback_plan, _terrain_heights, _truncate_at_contact
+from .fallback import _fallback_plan, _terrain_heights, _truncate_at_contact, _turn_position
 from .plan import Plan, PlanKind
 
 SWITCH_M = 2.0
@@ -150,7 +150,14 @@ def homing_command(offset_ne, height_m: float, height_agl_m: float, wind_ne, pol
     -------
     HomingCommand
     """
-    ds, vh, vz = p = _polar_to(polar, max_brake)
+    return _command(offset_ne, height_m, height_agl_m, wind_ne, _polar_to(polar, max_brake),
+                    side)
+
+
+def _command(offset_ne, height_m: float, height_agl_m: float, wind_ne, p: tuple,
+             side: int) -> HomingCommand:
+    """:func:`homing_command` on a polar ``p`` already cut at the largest brake."""
+    ds, vh, vz = p
     rn, re, rm = needed_air_velocity(offset_ne, height_m, wind_ne, p)
     f = rm - vh  # (K2): > 0 short at that brake, < 0 long
     psi_w = math.atan2(-wind_ne[1], -wind_ne[0])
@@ -201,11 +208,10 @@ def turn_onto(north_m: float, east_m: float, altitude_m: float, yaw_rad: float,
     dpsi = float(wrap_angle(heading_rad - yaw_rad))
     w = yaw_rate_max_rad_s
     tt = abs(dpsi) / w
-    chord = 2.0 * v_ss_mps / w * math.sin(0.5 * abs(dpsi))
-    mid = yaw_rad + 0.5 * dpsi
-    return TurnOnto(north_m + wind_ne[0] * tt + chord * math.cos(mid),
-                    east_m + wind_ne[1] * tt + chord * math.sin(mid),
-                    altitude_m - tt * (v_z_mps + k_yr_m_per_rad * w), dpsi, tt)
+    n, e = _turn_position((north_m, east_m), yaw_rad, 1 if dpsi >= 0.0 else -1, tt, wind_ne,
+                          v_ss_mps, w)
+    return TurnOnto(float(n), float(e), altitude_m - tt * (v_z_mps + k_yr_m_per_rad * w),
+                    dpsi, tt)
 
 
 def homing_reachable(offset_ne, height_m: float, wind_ne, polar: tuple, max_brake: float,
@@ -258,6 +264,7 @@ def homing_plan(position_ne, altitude_m: float, yaw_rad: float, target_ne, wind_
     """
     t0 = time.perf_counter() if t_start is None else t_start
     ds, vh, vz = polar
+    cut = _polar_to(polar, max_brake)  # once, not at every step
     tn, te = float(target_ne[0]), float(target_ne[1])
     n, e, z, psi = float(position_ne[0]), float(position_ne[1]), float(altitude_m), float(yaw_rad)
     step = params.yaw_rate_max_rad_s * dt_s
@@ -265,10 +272,11 @@ def homing_plan(position_ne, altitude_m: float, yaw_rad: float, target_ne, wind_
     out = [(t, n, e, z, psi)]
     first = None
     while t < max_time_s:
-        g = _terrain_heights(terrain, np.array([n]), np.array([e]))[0]
+        g = (0.0 if terrain is None
+             else _terrain_heights(terrain, np.array([n]), np.array([e]))[0])
         if z - g <= 0.0:
             break
-        cmd = homing_command((tn - n, te - e), z, z - g, wind_ne, polar, max_brake, side)
+        cmd = _command((tn - n, te - e), z, z - g, wind_ne, cut, side)
         first = first or cmd.case
         side = cmd.side
         dpsi = min(max(float(wrap_angle(cmd.heading_rad - psi)), -step), step)

@@ -442,6 +442,7 @@ class Flight:
         self.n_max = int(math.ceil(fs.max_time_s / self.dt))
         self._w = None
         self.polar = brake_polar(fs.vehicle) if self.g.glide.control else None
+        self.flat_terrain = not np.any(fs.terrain.heights_m)  # a DEM of zeros (paper-flat)
         self.t_glide = None
 
         g0 = bilinear_height(*self.hf_args, st0.north_m, st0.east_m)
@@ -906,7 +907,9 @@ class Flight:
             return  # the law, flown in the model in this wind, would not land on the target
         if not homing_clear(flat, self.fs.terrain, self.fs.planner.clearance_buffer_m):
             return  # the law's glide would meet the terrain first: the plans go on
-        p = homing_plan(*args, self.fs.terrain, t_start=t_call)
+        # over a flat DEM the rollout over the terrain is the flat one: not flown twice
+        p = (dataclasses.replace(flat, solve_time_s=time.perf_counter() - t_call)
+             if self.flat_terrain else homing_plan(*args, self.fs.terrain, t_start=t_call))
         self.solve_times.append(p.solve_time_s)
         s.homing = True
         s.bezier_planning_over = True
