@@ -299,6 +299,11 @@ class GlideSettings:
         The hand-over needs f(δ_max) ≥ −this · V_z(δ_max) (Eq. K2 of
         :mod:`foilpath.guidance.homing`): a vehicle far upwind with height to spend keeps
         its plan, whose loops spend it, until little zig-zag is left to fly.
+    homing_max_height_m : float
+        > 0: the hand-over only below this height above the ground, m (the Bézier plans
+        fly the descent above it).  0 (default): no limit; 80 m was measured worse on
+        ``paper-flat`` (by 80 m the plans have carried many flights out of reach,
+        docs/benchmarks.md).
     """
 
     control: bool = True
