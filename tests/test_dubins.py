@@ -135,7 +135,11 @@ def test_shortest_properties(n0, e0, h0, n1, e1, h1, rho):
     assert best.length_m == min(w.length_m for w in words)
     assert all(a.length_m <= b.length_m for a, b in itertools.pairwise(words))
     for w in words:
-        assert w.length_m >= chord - 1e-9 * scale
+        # no path is shorter than the chord, up to the solver's end-pose tolerance
+        # 1e-7 (D + rho) + 1e-12 (a word whose end lies within it is accepted; found by
+        # Hypothesis: a goal 5e-11 m ahead of the start, heading equal, is met by an LSR
+        # of length 4e-14)
+        assert w.length_m >= chord - (1e-7 * (chord + rho) + 1e-12)
         # arcs are shorter than a full circle, straights nonnegative
         for ch, length in zip(w.word, w.segment_lengths_m):
             assert length >= 0.0

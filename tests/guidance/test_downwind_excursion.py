@@ -62,3 +62,40 @@ def test_config_rejects_bad_values():
         PlannerConfig(downwind_excursion_gain=-1.0)
     with pytest.raises(ValueError, match="downwind_excursion"):
         PlannerConfig(downwind_excursion_min_m=0.0)
+
+
+# Hand-offs of the default `paper-nominal` reach map (152.4 m up) whose tiers find no plan
+# within the bound: the planner runs a second pass without it (planner.plan, Notes).
+SECOND_PASS = [(-267.2005839416058, -77.08992700729927, 0.0),   # circle
+               (-267.2005839416058, -46.25395620437953, 180.0),  # circle
+               (-421.38043795620445, -308.3597080291971, 0.0)]   # dubins, margin < 0
+
+
+@pytest.mark.parametrize("north, east, heading_deg", SECOND_PASS)
+def test_second_pass_reuses_first_pass_attempts_with_the_same_answer(north, east,
+                                                                     heading_deg):
+    """The second pass reuses the rejections of the first that the bound never touched
+    instead of running them again (``cost.ST_DOWN_HIT``).  Its answer must be the one
+    the second pass gives running every attempt: the planner called without the bound.
+    The same plan, and attempt for attempt the same tiers, evaluations and outcomes;
+    at least one reused (solve time 0)."""
+    from foilpath.scenario import build, load_scenario
+    setup = build(load_scenario("paper-nominal"))
+    cfg = setup.planner
+    assert cfg.downwind_excursion_gain > 0.0
+    wind = setup.flight.mean_wind.at(152.4)
+    st = GuidanceState(north, east, 152.4, math.radians(heading_deg))
+    got = plan(st, setup.target_ne, wind, setup.kinematics, cfg, setup.terrain)
+    ref = plan(st, setup.target_ne, wind, setup.kinematics,
+               dataclasses.replace(cfg, downwind_excursion_gain=0.0), setup.terrain)
+    assert "none within the downwind bound" in got.reason
+    assert got.kind == ref.kind and got.predicted_miss_m == ref.predicted_miss_m
+    for field in ("t_s", "north_m", "east_m", "altitude_m", "heading_rad"):
+        np.testing.assert_array_equal(getattr(got.path, field), getattr(ref.path, field))
+    second = got.attempts[len(got.attempts) - len(ref.attempts):]
+
+    def key(a):
+        return (a.tier, a.n_curves, a.evaluations, a.z_miss_m, a.converged, a.accepted)
+    assert [key(a) for a in second] == [key(a) for a in ref.attempts]
+    assert any(a.solve_time_s == 0.0 for a in second)
+    assert got.evaluations == sum(a.evaluations for a in got.attempts)

@@ -15,7 +15,7 @@ def wrap_angle(a):
     The modulo of a tiny negative number rounds to 2π, which would give −π: it is folded
     back onto +π, so the range is exactly (−π, π] (a Hypothesis-found regression).
     """
-    if np.ndim(a) == 0:
+    if type(a) is float or np.ndim(a) == 0:
         r = math.pi - (math.pi - float(a)) % _TWO_PI
         return r + _TWO_PI if r <= -math.pi else r
     r = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), _TWO_PI)

@@ -74,6 +74,19 @@ def _advance(n, e, psi, sigma: int, rho: float, ds):
     return n + chord * np.cos(mid), e + chord * np.sin(mid), psi + sigma * 2.0 * half
 
 
+def _advance_scalar(n: float, e: float, psi: float, sigma: int, rho: float,
+                    ds: float) -> tuple:
+    """:func:`_advance` on floats with the ``math`` module: the same operations in the
+    same order, so the same values (libm's sin and cos, which numpy's float64 loops also
+    call here), several times faster than numpy's scalar calls."""
+    if sigma == 0:
+        return n + ds * math.cos(psi), e + ds * math.sin(psi), psi + 0.0 * ds
+    half = ds / (2.0 * rho)
+    chord = 2.0 * rho * math.sin(half)
+    mid = psi + sigma * half
+    return n + chord * math.cos(mid), e + chord * math.sin(mid), psi + sigma * 2.0 * half
+
+
 @dataclass(frozen=True)
 class DubinsPath:
     """One Dubins word from a start pose, in the local (north, east) frame.
@@ -114,6 +127,22 @@ class DubinsPath:
         object.__setattr__(self, "start_heading_rad", float(self.start_heading_rad))
         object.__setattr__(self, "length_m", float(sum(lengths)))
 
+    @classmethod
+    def _trusted(cls, word: str, lengths: tuple, rho: float, start_ne: tuple,
+                 psi0: float) -> DubinsPath:
+        """The path without the checks of ``__post_init__``, for the solver's own
+        candidates (floats it has just computed: lengths >= 0, rho > 0, all finite);
+        the fields are the ones ``__post_init__`` would store."""
+        p = object.__new__(cls)
+        object.__setattr__(p, "word", word)
+        lengths = (float(lengths[0]), float(lengths[1]), float(lengths[2]))
+        object.__setattr__(p, "segment_lengths_m", lengths)
+        object.__setattr__(p, "rho_m", rho)
+        object.__setattr__(p, "start_ne", start_ne)
+        object.__setattr__(p, "start_heading_rad", psi0)
+        object.__setattr__(p, "length_m", float(sum(lengths)))
+        return p
+
     @property
     def segment_signs(self) -> tuple:
         """Turn sign of each segment: -1 left, 0 straight, +1 right (psi rate sign)."""
@@ -127,7 +156,7 @@ class DubinsPath:
         out = []
         for sigma, ds in zip(self.segment_signs, self.segment_lengths_m):
             out.append((n, e, psi, s0))
-            n, e, psi = _advance(n, e, psi, sigma, self.rho_m, ds)
+            n, e, psi = _advance_scalar(n, e, psi, sigma, self.rho_m, ds)
             s0 += ds
         return tuple(out)
 
@@ -291,7 +320,10 @@ def _normalised_words(alpha: float, beta: float, d: float) -> dict:
 
 
 def _check_pose(ne, heading, what: str) -> tuple:
-    n, e = (float(v) for v in np.asarray(ne, dtype=float).reshape(2))
+    if type(ne) is tuple and len(ne) == 2:  # the common call: no array round trip
+        n, e = float(ne[0]), float(ne[1])
+    else:
+        n, e = (float(v) for v in np.asarray(ne, dtype=float).reshape(2))
     h = float(heading)
     if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(h)):
         raise ValueError(f"{what} pose must be finite, got ({n}, {e}, {h})")
@@ -323,6 +355,16 @@ def dubins_words(start_ne, start_heading: float, goal_ne, goal_heading: float,
     ValueError
         If ``rho`` is not positive and finite or a pose is not finite.
     """
+    n0, e0, psi0, cands = _candidates(start_ne, start_heading, goal_ne, goal_heading, rho)
+    return tuple(DubinsPath._trusted(w, lengths, rho, (n0, e0), psi0)
+                 for _, _, w, lengths in cands)
+
+
+def _candidates(start_ne, start_heading: float, goal_ne, goal_heading: float,
+                rho: float) -> tuple:
+    """The work of :func:`dubins_words` without building the paths: (n0, e0, psi0, cands)
+    with ``cands`` a list of (length_m, order, word, segment lengths), shortest first
+    (ties in :data:`WORDS` order, as the stable sort of :func:`dubins_words`)."""
     if not (math.isfinite(rho) and rho > 0.0):
         raise ValueError(f"rho must be positive and finite, got {rho!r}")
     n0, e0, psi0 = _check_pose(start_ne, start_heading, "start")
@@ -338,18 +380,19 @@ def dubins_words(start_ne, start_heading: float, goal_ne, goal_heading: float,
     tol_pos = 1e-7 * (dist + rho) + 1e-12
     tol_psi = 1e-7
     found = []
-    for word in WORDS:
+    for order, word in enumerate(WORDS):
         if word not in norm:
             continue
         lengths = tuple(rho * v for v in norm[word])
         n, e, psi = n0, e0, psi0
         for ch, ds in zip(word, lengths):
-            n, e, psi = _advance(n, e, psi, TURN_SIGN[ch], rho, ds)
+            n, e, psi = _advance_scalar(n, e, psi, TURN_SIGN[ch], rho, ds)
         if (math.hypot(n - n1, e - e1) <= tol_pos
                 and abs(wrap_angle(psi - psi1)) <= tol_psi):
-            found.append(DubinsPath(word, lengths, rho, (n0, e0), psi0))
-    found.sort(key=lambda p: p.length_m)  # stable: ties keep WORDS order
-    return tuple(found)
+            lengths = (float(lengths[0]), float(lengths[1]), float(lengths[2]))
+            found.append((float(sum(lengths)), order, word, lengths))
+    found.sort()  # by length; ties keep WORDS order
+    return n0, e0, psi0, found
 
 
 def first_turn(path: DubinsPath) -> int:
@@ -405,8 +448,24 @@ def dubins_shortest(start_ne, start_heading: float, goal_ne, goal_heading: float
         The shortest feasible word (Dubins 1957: the optimum is one of the six), or the
         preferred one within the band.
     """
-    return prefer_turn(dubins_words(start_ne, start_heading, goal_ne, goal_heading, rho),
-                       turn, band_m)
+    n0, e0, psi0, cands = _candidates(start_ne, start_heading, goal_ne, goal_heading, rho)
+    best = cands[0]  # prefer_turn on the candidates, building only the path returned
+    if turn != 0 and band_m > 0.0 and _first_turn_of(best[2], best[3]) != turn:
+        for c in cands[1:]:
+            if c[0] > best[0] + band_m:
+                break
+            if _first_turn_of(c[2], c[3]) == turn:
+                best = c
+                break
+    return DubinsPath._trusted(best[2], best[3], rho, (n0, e0), psi0)
+
+
+def _first_turn_of(word: str, lengths: tuple) -> int:
+    """:func:`first_turn` of a word and its segment lengths."""
+    for ch, ds in zip(word, lengths):
+        if ds > 0.0:
+            return TURN_SIGN[ch]
+    return 0
 
 
 def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float, *,

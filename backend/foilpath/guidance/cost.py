@@ -210,18 +210,27 @@ def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out):
                           scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0, scal[S_TURN] > 0.0,
                           scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP])
     if scal[S_DOWN_MAX] > 0.0:
-        fap = geo[G_FAP]
-        dn, de = geo[G_DOWN, 0], geo[G_DOWN, 1]
-        allowed = max(scal[S_DOWN_MAX], (geo[G_START, 0] - fap[0]) * dn
-                      + (geo[G_START, 1] - fap[1]) * de + 1.0)
-        e_max = -1e30
-        for k in range(nc * (n_per - 1) + 1):
-            e = (path[k, COL_N] - fap[0]) * dn + (path[k, COL_E] - fap[1]) * de
-            if e > e_max:
-                e_max = e
-        if allowed - e_max < out[OUT_MIN_MARGIN]:
-            out[OUT_MIN_MARGIN] = allowed - e_max
+        b = downwind_bound_margin(nc, n_per, geo, scal, path)
+        if b < out[OUT_MIN_MARGIN]:
+            out[OUT_MIN_MARGIN] = b
     return cost
+
+
+@nb.njit(cache=True)
+def downwind_bound_margin(nc, n_per, geo, scal, path):
+    """How far inside the downwind bound (``S_DOWN_MAX``) the curves of ``path`` stay, m
+    (negative: beyond it).  The bound is D downwind of the FAP, or 1 m past the start
+    when the start lies farther downwind."""
+    fap = geo[G_FAP]
+    dn, de = geo[G_DOWN, 0], geo[G_DOWN, 1]
+    allowed = max(scal[S_DOWN_MAX], (geo[G_START, 0] - fap[0]) * dn
+                  + (geo[G_START, 1] - fap[1]) * de + 1.0)
+    e_max = -1e30
+    for k in range(nc * (n_per - 1) + 1):
+        e = (path[k, COL_N] - fap[0]) * dn + (path[k, COL_E] - fap[1]) * de
+        if e > e_max:
+            e_max = e
+    return allowed - e_max
 
 
 @nb.njit(cache=True, inline="always")
@@ -524,7 +533,8 @@ N_HDR = 14
 # ``state`` (float64): counters, flags and the best point, written by the callbacks
 ST_EVALS, ST_BEST_COST, ST_HAVE_BEST, ST_ABS, ST_FTOL_ABS, ST_RATE_LIMIT, ST_HAS_LAST = range(7)
 ST_LAST_VALS = 7  # 3 values: cost, c_rate, c_clear
-ST_LAST_X = 10  # nx values, then best_x (nx values)
+ST_DOWN_HIT = 10  # 1 once the downwind bound set c_clear at a point of the attempt
+ST_LAST_X = 11  # nx values, then best_x (nx values)
 STOP_SIGNAL = -1.0e300
 """Objective value reported at a point that meets the absolute stop."""
 STOPVAL = -1.0e299
@@ -577,6 +587,10 @@ def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st):
         return st[ST_LAST_VALS], st[ST_LAST_VALS + 1], st[ST_LAST_VALS + 2]
     evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out)
     st[ST_EVALS] += 1.0
+    if (scal[S_DOWN_MAX] > 0.0
+            and downwind_bound_margin(nc, n_per, geo, scal, path) <= out[OUT_MIN_MARGIN]):
+        # the bound set c_clear here (or tied): without it this attempt could differ
+        st[ST_DOWN_HIT] = 1.0
     c_rate = out[OUT_MAX_RATE] - st[ST_RATE_LIMIT] + 10.0 * out[OUT_WIND_INFEASIBLE]
     c_clear = -out[OUT_MIN_MARGIN]
     cost = out[OUT_COST]

@@ -219,6 +219,12 @@ class _Evaluator:
         K.point_constraints(self.out, self.state, self.n_groups, c_rate, c_clear, result)
 
     @property
+    def bound_hit(self) -> bool:
+        """True once the downwind bound set (or tied) the clearance constraint at a
+        point of the attempt (``cost.ST_DOWN_HIT``)."""
+        return self.state[K.ST_DOWN_HIT] > 0.0
+
+    @property
     def evals(self) -> int:
         """Distinct points evaluated in the attempt."""
         return int(self.state[K.ST_EVALS])
@@ -409,6 +415,7 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
         except (nlopt.RoundoffLimited, ValueError, RuntimeError):
             code = nlopt.FAILURE
     elapsed = time.perf_counter() - t0
+    ev.stop_code, ev.cap = code, cap
     timed_out = code == nlopt.MAXTIME_REACHED
     converged = code in _CONVERGED
     best_x = ev.best_x
@@ -496,7 +503,8 @@ def _bezier_plan(prob: PlanningProblem, ev: _Evaluator, x: np.ndarray) -> Plan:
 def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
          config: PlannerConfig | None = None, terrain: Heightfield | None = None,
          previous: Plan | None = None, quick: bool = False,
-         use_native: bool | None = None, approach_wind_ne=None) -> Plan | None:
+         use_native: bool | None = None, approach_wind_ne=None,
+         _replay: dict | None = None) -> Plan | None:
     """Plan a terminal-guidance path (Fowler & Rogers 2014, Fig. 8).
 
     Parameters
@@ -526,6 +534,9 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     approach_wind_ne : array_like (2,), optional
         The final approach is laid into this wind's direction (m/s) instead of
         ``wind_ne``'s (:func:`make_problem`).
+    _replay : dict, optional
+        Internal: the rejected attempts of the first pass that the downwind bound never
+        touched, for the second pass without it (see Notes).
 
     Returns
     -------
@@ -539,6 +550,17 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         above V_ss with ``config.high_wind_mode == "drift"``: the high-wind approach
         (:func:`.high_wind.drift_plan`, also in ``quick`` mode).  Never raises on finite
         input.  ``None`` only in ``quick`` mode.
+
+    Notes
+    -----
+    With ``config.downwind_excursion_gain > 0`` a call whose tiers find no plan within
+    the downwind bound plans again without it.  An attempt of that second pass starts
+    from the same point as the first pass's attempt of the same tier; where the bound
+    never set the clearance constraint (``cost.ST_DOWN_HIT``) the optimiser saw the same
+    values at the same points, so it would retrace the same path to the same rejection.
+    Such an attempt is not run again: its record is reused (``solve_time_s`` 0), when its
+    evaluation cap is the same or it stopped before its cap and did not time out.  The
+    answer is the one the second pass would give running every attempt.
     """
     cfg = config or PlannerConfig()
     warmup()
@@ -603,6 +625,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         if cfg.drop_zone_guesses:
             yield from energy_guesses(prob, margin)  # ... extra guesses before the fallback
 
+    record = {} if cfg.downwind_excursion_gain > 0.0 and not quick else None
     for tier, nc, x0 in tier_sequence():
         time_left = deadline - time.perf_counter()
         if time_left <= 0.0:
@@ -611,9 +634,17 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         budget = cfg.max_total_evals - sum(a.evaluations for a in attempts)
         if budget < 10:
             break
-        att, ev, x = _attempt(prob, tier, nc, x0, time_left, min(cfg.max_evals, budget),
-                              use_native)
+        cap = min(cfg.max_evals, budget)
+        key = (tier, nc, np.asarray(x0, dtype=float).tobytes())
+        seen = _replay.get(key) if _replay else None
+        if seen is not None and (seen[1] == cap or (
+                seen[1] < cap and seen[2] != nlopt.MAXEVAL_REACHED)):
+            attempts.append(dataclasses.replace(seen[0], solve_time_s=0.0))
+            continue  # the first pass's rejection, retraced point for point (Notes)
+        att, ev, x = _attempt(prob, tier, nc, x0, time_left, cap, use_native)
         attempts.append(att)
+        if record is not None and not att.accepted and not att.timed_out and not ev.bound_hit:
+            record[key] = (att, ev.cap, ev.stop_code)
         timed_out = timed_out or att.timed_out
         if att.accepted:
             result = _bezier_plan(prob, ev, x)
@@ -632,7 +663,7 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         free = plan(state, target_ne, wind_ne, params,
                     dataclasses.replace(cfg, downwind_excursion_gain=0.0, total_time_cap_s=left),
                     terrain, previous=previous, use_native=use_native,
-                    approach_wind_ne=approach_wind_ne)
+                    approach_wind_ne=approach_wind_ne, _replay=record)
         return dataclasses.replace(
             free, attempts=tuple(attempts) + free.attempts,
             evaluations=sum(a.evaluations for a in attempts) + free.evaluations,
