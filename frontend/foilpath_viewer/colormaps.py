@@ -110,6 +110,24 @@ KIND_STYLES = {
 }
 UNKNOWN_KIND = KindStyle((200, 200, 200), True, "other (grey, dashed)")
 
+FALLBACK_KINDS = frozenset({"circle", "dubins"})
+"""Plan kinds that are fallbacks: no Bézier path was found (the service's contract,
+docs/contracts.md; ``foilpath.sim.results.FALLBACK_KINDS``).  The drift and homing
+approaches and the baseline spiral are approaches of their own, not fallbacks."""
+
+KIND_TITLES = {"drift": "high-wind drift approach", "homing": "homing approach",
+               "spiral": "baseline spiral"}
+"""How a plan of a kind that is neither Bézier nor a fallback is named."""
+
+
+def kind_title(kind: str, n_curves: int = 0) -> str:
+    """``bezier N_C=2``, ``dubins (fallback)``, ``homing approach``."""
+    if kind == "bezier":
+        return f"bezier N_C={n_curves}"
+    if kind in FALLBACK_KINDS:
+        return f"{kind} (fallback)"
+    return KIND_TITLES.get(kind, kind)
+
 
 def kind_style(kind: str) -> KindStyle:
     """The style of a plan kind (``bezier``, ``circle``, ``dubins``, ``spiral``)."""

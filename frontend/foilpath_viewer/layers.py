@@ -111,10 +111,8 @@ class PlanLayer:
 
     @property
     def title(self) -> str:
-        """``bezier N_C=2`` / ``dubins (fallback)``."""
-        if self.kind == "bezier":
-            return f"bezier N_C={self.n_curves}"
-        return f"{self.kind} (fallback)"
+        """``bezier N_C=2`` / ``dubins (fallback)`` / ``homing approach``."""
+        return colormaps.kind_title(self.kind, self.n_curves)
 
     def summary_markdown(self) -> str:
         miss = self.predicted_miss_m

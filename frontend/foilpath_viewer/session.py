@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import draw, layers, plots
+from . import colormaps, draw, layers, plots
 from .client import ApiError, CampaignStatus, FoilpathClient, ReachStatus, TerrainInfo
 from .drop import (
     ESTIMATORS,
@@ -561,7 +561,7 @@ class Session:
         self.export_btn.disabled = False
         self.time_slider.value = 0.0
         self._on_time()
-        n_fb = sum(1 for fp in fl.plans if fp.layer.kind != "bezier")
+        n_fb = sum(1 for fp in fl.plans if fp.layer.kind in colormaps.FALLBACK_KINDS)
         self.fly_md.content = (
             f"**{res.get('id', '')}** — {fl.landing_text()}.  \n"
             f"{fl.flight_time_s:.1f} s flight, {len(fl.plans)} plans ({n_fb} fallback), "

@@ -121,6 +121,12 @@ def test_plan_layer_from_stored_plans():
     assert 0.4 * full < on < 0.6 * full
     assert len(solid) == len(lay.path.points) - 1
     assert "fallback" in lay2.title
+    # only circle and Dubins paths are fallbacks (the service's FALLBACK_KINDS); the
+    # homing and drift approaches are named as approaches
+    homing = layers.plan_layer({**fb, "kind": "homing"})
+    assert homing.title == "homing approach" and homing.path.dashed
+    assert layers.plan_layer({**fb, "kind": "drift"}).title == "high-wind drift approach"
+    assert layers.plan_layer({**fb, "kind": "circle"}).title == "circle (fallback)"
 
 
 def test_flight_layers_from_a_stored_result():
