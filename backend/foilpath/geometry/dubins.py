@@ -61,30 +61,20 @@ def _mod2pi(a: float) -> float:
     return 0.0 if r > _TWO_PI - _SNAP else r
 
 
-def _advance(n, e, psi, sigma: int, rho: float, ds):
+def _advance(n, e, psi, sigma: int, rho: float, ds, m=np):
     """Pose after arc length ``ds`` (m) on a segment of turn sign ``sigma``, Eqs. (D1)-(D2).
 
-    Works on floats or on numpy arrays (``ds`` broadcast against the start pose).
+    Works on floats or on numpy arrays (``ds`` broadcast against the start pose).  On
+    floats pass ``m=math``: the same operations in the same order, so the same values
+    (libm's sin and cos, which numpy's float64 loops also call here), several times
+    faster than numpy's scalar calls.
     """
     if sigma == 0:
-        return n + ds * np.cos(psi), e + ds * np.sin(psi), psi + 0.0 * ds
+        return n + ds * m.cos(psi), e + ds * m.sin(psi), psi + 0.0 * ds
     half = ds / (2.0 * rho)
-    chord = 2.0 * rho * np.sin(half)
+    chord = 2.0 * rho * m.sin(half)
     mid = psi + sigma * half
-    return n + chord * np.cos(mid), e + chord * np.sin(mid), psi + sigma * 2.0 * half
-
-
-def _advance_scalar(n: float, e: float, psi: float, sigma: int, rho: float,
-                    ds: float) -> tuple:
-    """:func:`_advance` on floats with the ``math`` module: the same operations in the
-    same order, so the same values (libm's sin and cos, which numpy's float64 loops also
-    call here), several times faster than numpy's scalar calls."""
-    if sigma == 0:
-        return n + ds * math.cos(psi), e + ds * math.sin(psi), psi + 0.0 * ds
-    half = ds / (2.0 * rho)
-    chord = 2.0 * rho * math.sin(half)
-    mid = psi + sigma * half
-    return n + chord * math.cos(mid), e + chord * math.sin(mid), psi + sigma * 2.0 * half
+    return n + chord * m.cos(mid), e + chord * m.sin(mid), psi + sigma * 2.0 * half
 
 
 @dataclass(frozen=True)
@@ -156,7 +146,7 @@ class DubinsPath:
         out = []
         for sigma, ds in zip(self.segment_signs, self.segment_lengths_m):
             out.append((n, e, psi, s0))
-            n, e, psi = _advance_scalar(n, e, psi, sigma, self.rho_m, ds)
+            n, e, psi = _advance(n, e, psi, sigma, self.rho_m, ds, math)
             s0 += ds
         return tuple(out)
 
@@ -386,7 +376,7 @@ def _candidates(start_ne, start_heading: float, goal_ne, goal_heading: float,
         lengths = tuple(rho * v for v in norm[word])
         n, e, psi = n0, e0, psi0
         for ch, ds in zip(word, lengths):
-            n, e, psi = _advance_scalar(n, e, psi, TURN_SIGN[ch], rho, ds)
+            n, e, psi = _advance(n, e, psi, TURN_SIGN[ch], rho, ds, math)
         if (math.hypot(n - n1, e - e1) <= tol_pos
                 and abs(wrap_angle(psi - psi1)) <= tol_psi):
             lengths = (float(lengths[0]), float(lengths[1]), float(lengths[2]))
@@ -398,9 +388,27 @@ def _candidates(start_ne, start_heading: float, goal_ne, goal_heading: float,
 def first_turn(path: DubinsPath) -> int:
     """Sign of the first turn of ``path`` (-1 left, +1 right), 0 when it starts straight
     or has no length."""
-    for sigma, ds in zip(path.segment_signs, path.segment_lengths_m):
+    return _first_turn_of(path.word, path.segment_lengths_m)
+
+
+def _first_turn_of(word: str, lengths) -> int:
+    """:func:`first_turn` of a word and its segment lengths."""
+    for ch, ds in zip(word, lengths):
         if ds > 0.0:
-            return int(sigma)
+            return TURN_SIGN[ch]
+    return 0
+
+
+def _preferred(lengths, turns, turn: int, band_m: float) -> int:
+    """Index chosen by :func:`prefer_turn` among candidates of ``lengths`` (sorted
+    shortest first) whose first turns are ``turns``."""
+    if turn == 0 or band_m <= 0.0 or turns[0] == turn:
+        return 0
+    for k in range(1, len(lengths)):
+        if lengths[k] > lengths[0] + band_m:
+            break
+        if turns[k] == turn:
+            return k
     return 0
 
 
@@ -415,15 +423,8 @@ def prefer_turn(paths, turn: int, band_m: float) -> DubinsPath:
     downwind for 25 s that way, docs/benchmarks.md).  ``turn`` 0 or ``band_m`` 0: the
     shortest.
     """
-    best = paths[0]
-    if turn == 0 or band_m <= 0.0 or first_turn(best) == turn:
-        return best
-    for p in paths[1:]:
-        if p.length_m > best.length_m + band_m:
-            break
-        if first_turn(p) == turn:
-            return p
-    return best
+    return paths[_preferred([p.length_m for p in paths], [first_turn(p) for p in paths],
+                            turn, band_m)]
 
 
 def dubins_shortest(start_ne, start_heading: float, goal_ne, goal_heading: float,
@@ -449,23 +450,11 @@ def dubins_shortest(start_ne, start_heading: float, goal_ne, goal_heading: float
         preferred one within the band.
     """
     n0, e0, psi0, cands = _candidates(start_ne, start_heading, goal_ne, goal_heading, rho)
-    best = cands[0]  # prefer_turn on the candidates, building only the path returned
-    if turn != 0 and band_m > 0.0 and _first_turn_of(best[2], best[3]) != turn:
-        for c in cands[1:]:
-            if c[0] > best[0] + band_m:
-                break
-            if _first_turn_of(c[2], c[3]) == turn:
-                best = c
-                break
+    # prefer_turn on the candidates, building only the path returned
+    k = 0 if turn == 0 or band_m <= 0.0 else _preferred(
+        [c[0] for c in cands], [_first_turn_of(c[2], c[3]) for c in cands], turn, band_m)
+    best = cands[k]
     return DubinsPath._trusted(best[2], best[3], rho, (n0, e0), psi0)
-
-
-def _first_turn_of(word: str, lengths: tuple) -> int:
-    """:func:`first_turn` of a word and its segment lengths."""
-    for ch, ds in zip(word, lengths):
-        if ds > 0.0:
-            return TURN_SIGN[ch]
-    return 0
 
 
 def dubins_to_point(start_ne, start_heading: float, goal_ne, rho: float, *,

@@ -195,6 +195,8 @@ class _Evaluator:
         self.heights = heights
         self.rate_limit = prob.params.yaw_rate_max_rad_s / cfg.yaw_rate_margin
         self.state = K.new_state(bezier.n_variables(nc), self.rate_limit, cfg.ftol_abs_m)
+        self.stop_code: int | None = None  # NLopt's result code, set by _attempt
+        self.cap: int | None = None  # the attempt's evaluation cap, set by _attempt
 
     def evaluate(self, x: np.ndarray, headings: bool = False) -> np.ndarray:
         """Kernel outputs at ``x``; ``headings`` also fills the path's heading column."""
