@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
 from ..control.mpc import DesiredYaw
 from ..geometry.angles import wrap_angle
-from ..guidance.fallback import wind_triangle
 from ..guidance.kinematics import step_exact
 from ..guidance.plan import GuidanceState, Plan, PlanKind
 from ..guidance.planner import N_FINAL_APPROACH
@@ -53,7 +53,7 @@ class ActivePlan:
 
     __slots__ = ("plan", "t0", "desired", "t", "n", "e", "h", "vn", "ve", "corr", "fap_time",
                  "wind_now", "v_air", "cross_limit", "final_dir", "align_yaw",
-                 "align_off")
+                 "align_off", "_at_t", "_at_v")
 
     def __init__(self, plan: Plan, t0: float, dt: float, cross_limit: float = 0.95):
         self.plan = plan
@@ -77,6 +77,8 @@ class ActivePlan:
         self.final_dir = None
         self.align_yaw = None
         self.align_off = 0.0
+        self._at_t = math.nan  # the time of the last _at() (never equal to NaN)
+        self._at_v = None
         if plan.kind == PlanKind.BEZIER and self.t.size > N_FINAL_APPROACH:
             self.fap_time = float(self.t[-N_FINAL_APPROACH])
             d = np.array([self.n[-1] - self.n[-N_FINAL_APPROACH],
@@ -91,13 +93,20 @@ class ActivePlan:
     def kind(self) -> str:
         return self.plan.kind
 
+    def _at(self, t: float) -> tuple:
+        """The plan's (north, east, altitude, v_n, v_e) interpolated at time t (m, m/s),
+        kept for the next call at the same t (Eq. 13 and the cross-track correction
+        read them at the same step)."""
+        if t != self._at_t:
+            self._at_t = t
+            self._at_v = plan_point(float(t), self.t, self.n, self.e, self.h, self.vn,
+                                    self.ve)
+        return self._at_v
+
     def cross_track(self, t: float, n: float, e: float) -> tuple[float, float]:
         """Signed distance to the right of the desired ground track at time t (m) and
         the planned ground speed there (m/s)."""
-        pn = np.interp(t, self.t, self.n)
-        pe = np.interp(t, self.t, self.e)
-        vn = np.interp(t, self.t, self.vn)
-        ve = np.interp(t, self.t, self.ve)
+        pn, pe, _, vn, ve = self._at(t)
         vm = math.hypot(vn, ve)
         if vm < 1e-6:
             return 0.0, 0.0
@@ -111,6 +120,16 @@ class ActivePlan:
         cross-track correction, in the *current* wind estimate (wind triangle, Fig. 4),
         so a wind that changed since planning does not push the parafoil off its track.
         """
+        if self.align_yaw is None and self.wind_now is not None:
+            # the common case, compiled whole: the interpolations and the crab of _tracked
+            ts = np.asarray(ts, dtype=float)
+            v = float(self.v_air)
+            lim = self.cross_limit
+            d = self.desired
+            return tracked_yaw(ts.reshape(-1), d.t_grid_s, d.heading_rad, self.t, self.vn,
+                               self.ve, float(self.corr), float(self.wind_now[0]),
+                               float(self.wind_now[1]), v, -1.0 if lim is None else float(lim),
+                               math.hypot(*self.wind_now) > v).reshape(ts.shape)
         base = self.desired.at(ts)
         if self.align_yaw is not None:  # TrackingSettings.align_height_m
             if self.align_off <= 0.0:
@@ -127,16 +146,13 @@ class ActivePlan:
             return base + self.corr
         vn = np.interp(ts, self.t, self.vn)
         ve = np.interp(ts, self.t, self.ve)
-        course = np.arctan2(ve, vn) + self.corr
-        v = self.v_air
-        # of the two wind-triangle roots (both flyable on a downwind course when the wind
-        # is above the airspeed) the one nearer the plan's yaw: facing into the wind and
-        # drifting backwards is not the same as running downwind on the same course
-        hdg, vg = wind_triangle(course, self.wind_now, v, near_heading=base,
-                                cross_limit=self.cross_limit)
-        high = math.hypot(*self.wind_now) > v
-        ok = (np.hypot(vn, ve) > 1e-3) & np.isfinite(vg) & (high | (vg > 0.05 * v))
-        return np.where(ok, base + wrap_angle(hdg - base), base + self.corr)
+        base = np.asarray(base, dtype=float)
+        lim = self.cross_limit
+        v = float(self.v_air)
+        return crab_yaw(base.reshape(-1), vn.reshape(-1), ve.reshape(-1), float(self.corr),
+                        float(self.wind_now[0]), float(self.wind_now[1]), v,
+                        -1.0 if lim is None else float(lim),
+                        math.hypot(*self.wind_now) > v).reshape(base.shape)
 
     def height_above_nearest(self, t: float, n: float, e: float, h: float,
                              back_s: float = 2.0, ahead_s: float = 8.0) -> float:
@@ -155,10 +171,91 @@ class ActivePlan:
 
     def d_err(self, t: float, n: float, e: float, h: float) -> float:
         """Eq. 13: distance from the desired position at time t, m."""
-        dn = n - np.interp(t, self.t, self.n)
-        de = e - np.interp(t, self.t, self.e)
-        dh = h - np.interp(t, self.t, self.h)
+        pn, pe, ph, _, _ = self._at(t)
+        dn = n - pn
+        de = e - pe
+        dh = h - ph
         return math.sqrt(dn * dn + de * de + dh * dh)
+
+
+_TWO_PI = 2.0 * math.pi
+
+
+@nb.njit(cache=True, inline="always")
+def _wrap(a):
+    """``geometry.angles.wrap_angle`` of one float, as its array branch computes it
+    (numpy's float ``mod`` and Python's ``%`` are the same fmod-based operation)."""
+    r = math.pi - ((math.pi - a) % _TWO_PI)
+    return r + _TWO_PI if r <= -math.pi else r
+
+
+@nb.njit(cache=True)
+def crab_yaw(base, vn, ve, corr, wn, we, v, cross_limit, high):
+    """The crab-compensated desired yaw of :meth:`ActivePlan._tracked`, rad, compiled.
+
+    At each horizon sample: the plan's ground course atan2(v_e, v_n) turned by the
+    cross-track correction ``corr``, the wind-triangle heading that holds it in the wind
+    (w_n, w_e) at airspeed ``v`` (:func:`foilpath.guidance.fallback.wind_triangle`, Eq.
+    F1, with the crosswind clipped to ±``cross_limit`` v when that is ≥ 0, and of the
+    two roots in a wind above the airspeed the one nearer the plan's yaw ``base``), put on
+    the branch of ``base``; ``base + corr`` where the course cannot be held, the plan
+    stands still or (unless ``high``: the wind above the airspeed) the ground speed is
+    under 5 % of it.  The same
+    operations in the same order as the numpy expressions it replaced (libm's sin, cos,
+    atan2, hypot and sqrt; numpy's maximum and minimum spelled out), so the same values.
+    """
+    n = base.shape[0]
+    out = np.empty(n)
+    two_roots = wn * wn + we * we > v * v
+    for i in range(n):
+        b = base[i]
+        g = math.atan2(ve[i], vn[i]) + corr
+        cg, sg = math.cos(g), math.sin(g)
+        cross = we * cg - wn * sg
+        if cross_limit >= 0.0:
+            lim = cross_limit * v
+            cross = cross if (cross >= -lim or cross != cross) else -lim  # np.maximum
+            cross = cross if (cross <= lim or cross != cross) else lim  # np.minimum
+        along = wn * cg + we * sg
+        root2 = v * v - cross * cross
+        ok = root2 >= 0.0
+        r2 = root2 if (root2 >= 0.0 or root2 != root2) else 0.0  # np.maximum(root2, 0)
+        root = math.sqrt(r2)
+        vg = along + root
+        ok = ok and vg > 0.0
+        psi = math.atan2(vg * sg - we, vg * cg - wn)
+        if two_roots:
+            vg_b = along - root
+            psi_b = math.atan2(vg_b * sg - we, vg_b * cg - wn)
+            ok_b = root2 >= 0.0 and vg_b > 0.0
+            use_b = ok_b and ((not ok) or abs(_wrap(psi_b - b)) < abs(_wrap(psi - b)))
+            if use_b:
+                psi, vg = psi_b, vg_b
+            ok = ok or use_b
+        if not ok:
+            psi = vg = math.nan
+        good = (math.hypot(vn[i], ve[i]) > 1e-3 and math.isfinite(vg)
+                and (high or vg > 0.05 * v))
+        out[i] = b + _wrap(psi - b) if good else b + corr
+    return out
+
+
+@nb.njit(cache=True)
+def plan_point(t, ts, n, e, h, vn, ve):
+    """(north, east, altitude, v_n, v_e) of a sampled plan at time t (``np.interp`` of
+    each, compiled: numpy's values)."""
+    return (np.interp(t, ts, n), np.interp(t, ts, e), np.interp(t, ts, h),
+            np.interp(t, ts, vn), np.interp(t, ts, ve))
+
+
+@nb.njit(cache=True)
+def tracked_yaw(ts, t_grid, hdg_grid, t, vn, ve, corr, wn, we, v, cross_limit, high):
+    """:meth:`ActivePlan.__call__` without the alignment: the plan's yaw and ground
+    velocity interpolated at the times ``ts`` (``np.interp``, whose compiled version
+    gives numpy's values), then :func:`crab_yaw`, rad."""
+    base = np.interp(ts, t_grid, hdg_grid)
+    return crab_yaw(base, np.interp(ts, t, vn), np.interp(ts, t, ve), corr, wn, we, v,
+                    cross_limit, high)
 
 
 def predict_state(north_m: float, east_m: float, altitude_m: float, heading_rad: float,
