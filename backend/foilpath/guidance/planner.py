@@ -637,7 +637,8 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         if budget < 10:
             break
         cap = min(cfg.max_evals, budget)
-        key = (tier, nc, np.asarray(x0, dtype=float).tobytes())
+        key = ((tier, nc, np.asarray(x0, dtype=float).tobytes())
+               if record is not None or _replay else None)
         seen = _replay.get(key) if _replay else None
         if seen is not None and (seen[1] == cap or (
                 seen[1] < cap and seen[2] != nlopt.MAXEVAL_REACHED)):

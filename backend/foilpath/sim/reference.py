@@ -123,13 +123,9 @@ class ActivePlan:
         if self.align_yaw is None and self.wind_now is not None:
             # the common case, compiled whole: the interpolations and the crab of _tracked
             ts = np.asarray(ts, dtype=float)
-            v = float(self.v_air)
-            lim = self.cross_limit
             d = self.desired
             return tracked_yaw(ts.reshape(-1), d.t_grid_s, d.heading_rad, self.t, self.vn,
-                               self.ve, float(self.corr), float(self.wind_now[0]),
-                               float(self.wind_now[1]), v, -1.0 if lim is None else float(lim),
-                               math.hypot(*self.wind_now) > v).reshape(ts.shape)
+                               self.ve, *self._crab_args()).reshape(ts.shape)
         base = self.desired.at(ts)
         if self.align_yaw is not None:  # TrackingSettings.align_height_m
             if self.align_off <= 0.0:
@@ -147,12 +143,17 @@ class ActivePlan:
         vn = np.interp(ts, self.t, self.vn)
         ve = np.interp(ts, self.t, self.ve)
         base = np.asarray(base, dtype=float)
-        lim = self.cross_limit
+        return crab_yaw(base.reshape(-1), vn.reshape(-1), ve.reshape(-1),
+                        *self._crab_args()).reshape(base.shape)
+
+    def _crab_args(self) -> tuple:
+        """The scalar arguments of :func:`crab_yaw`: correction (rad), wind (m/s),
+        airspeed (m/s), crosswind clip (−1: none) and whether the wind is above the
+        airspeed (Python's ``math.hypot``, as the numpy code read it)."""
         v = float(self.v_air)
-        return crab_yaw(base.reshape(-1), vn.reshape(-1), ve.reshape(-1), float(self.corr),
-                        float(self.wind_now[0]), float(self.wind_now[1]), v,
-                        -1.0 if lim is None else float(lim),
-                        math.hypot(*self.wind_now) > v).reshape(base.shape)
+        lim = self.cross_limit
+        return (float(self.corr), float(self.wind_now[0]), float(self.wind_now[1]), v,
+                -1.0 if lim is None else float(lim), math.hypot(*self.wind_now) > v)
 
     def height_above_nearest(self, t: float, n: float, e: float, h: float,
                              back_s: float = 2.0, ahead_s: float = 8.0) -> float:
