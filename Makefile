@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.cache/numba
 export MPLBACKEND ?= Agg
 
-.PHONY: run test lint bench bench-plan bench-terrain bench-sim bench-campaign bench-api bench-highwind bench-reach bench-sensing clean terrain-data
+.PHONY: run test lint bench bench-plan bench-terrain bench-sim bench-campaign bench-api bench-highwind bench-reach bench-sensing bench-strikes clean terrain-data
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -52,7 +52,10 @@ bench-reach: $(STAMP)
 bench-sensing: $(STAMP)
 	$(BIN)/python benchmarks/bench_sensing.py
 
-bench: bench-plan bench-terrain bench-sim bench-campaign bench-highwind bench-sensing bench-api bench-reach
+bench-strikes: $(STAMP)
+	$(BIN)/python benchmarks/bench_strikes.py
+
+bench: bench-plan bench-terrain bench-sim bench-campaign bench-highwind bench-sensing bench-api bench-reach bench-strikes
 
 terrain-data: $(STAMP)
 	$(BIN)/python terrain/make_builtin_terrains.py

@@ -7,6 +7,7 @@ forms used as references are derived in the test docstrings."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -342,13 +343,20 @@ def test_dubins_terrain_contact_on_ridge():
     h = np.where((nodes >= -650.0) & (nodes <= -300.0), 40.0, 0.0)[:, None] * np.ones(201)
     ridge = Heightfield(h, -1000.0, -1000.0, 10.0, 10.0, name="ridge", datum="target ground")
     st_ = GuidanceState(-800.0, 0.0, 150.0, 0.0)
-    plan = dubins_fallback(st_, TARGET, (0.0, 0.0), P, CFG, terrain=ridge)
+    aimed = dataclasses.replace(CFG, terrain_best_effort=False)  # the paper's path
+    plan = dubins_fallback(st_, TARGET, (0.0, 0.0), P, aimed, terrain=ridge)
     assert plan.predicted_miss_m == pytest.approx(800.0 - 110.0 * V / VZ, rel=1e-9)
     assert plan.path.altitude_m[-1] == pytest.approx(40.0, abs=1e-9)
     assert plan.extras["contact_ground_height_m"] == pytest.approx(40.0)
     assert plan.min_terrain_clearance_m == pytest.approx(0.0, abs=1e-9)
     flat = dubins_fallback(st_, TARGET, (0.0, 0.0), P, CFG)
     assert flat.predicted_miss_m == pytest.approx(800.0 - 150.0 * V / VZ, rel=1e-9)
+    # the default's best effort (tests/guidance/test_terrain_best_effort.py) lands on the
+    # low ground short of the ridge instead of on it
+    safe = dubins_fallback(st_, TARGET, (0.0, 0.0), P, CFG, terrain=ridge)
+    assert safe.extras["final_heading_rule"] == "safe_ground"
+    assert safe.extras["contact_ground_height_m"] == pytest.approx(0.0)
+    assert safe.path.north_m[-1] < -650.0
 
 
 def test_dubins_high_wind_and_degenerate_states():

@@ -305,6 +305,7 @@ class PlannerSpec(_Model):
     turn_dependent_speed: bool | None = None
     downwind_excursion_gain: float | None = Field(None, ge=0.0, le=1000.0)
     downwind_excursion_min_m: float | None = Field(None, gt=0.0, le=10_000.0)
+    terrain_best_effort: bool | None = None
     kinematics: VehicleSpec | None = Field(
         None, description="the planner's kinematic model (the 6DOF plant stays the "
                           "reference vehicle)")

@@ -81,6 +81,9 @@ def test_paper_profile_sets_only_what_the_paper_describes_and_yields_to_override
     assert not g.replanning.periodic_fallback and GuidanceSettings().replanning.periodic_fallback
     assert (cfg.reach_rule, cfg.drop_zone_guesses, cfg.high_wind_mode) == (
         "eq12", False, "paper")
+    # the paper's Dubins path is aimed at the target whatever it meets (Sec. II.D)
+    assert not cfg.terrain_best_effort
+    assert build(parse_scenario(DOC)).planner.terrain_best_effort
     # the foilpath profile's downwind bound is not the paper's
     assert cfg.downwind_excursion_gain == 0.0
     assert build(parse_scenario(DOC)).planner.downwind_excursion_gain > 0.0

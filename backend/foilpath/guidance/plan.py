@@ -174,6 +174,12 @@ class PlannerConfig:
         (its Bézier plan or fallback is the answer; a quick refresh does not retry).
     downwind_excursion_min_m : float
         The least D, m.
+    terrain_best_effort : bool
+        On (Foilpath): when the Dubins fallback's path to the target would meet the
+        terrain above the strike height (``fallback.TERRAIN_STRIKE_HEIGHT_M``) or land
+        away from the target on rising ground, it flies the landing nearest the target
+        on low ground instead (``fallback.terrain_safe_glide``).  Off: the paper's Dubins
+        path to the target, whatever it meets (Sec. II.D).
     """
 
     n_per_curve: int = 50
@@ -202,6 +208,7 @@ class PlannerConfig:
     turn_dependent_speed: bool = False
     downwind_excursion_gain: float = 0.0
     downwind_excursion_min_m: float = 10.0
+    terrain_best_effort: bool = True
 
     def __post_init__(self) -> None:
         if not (1.0 <= self.yaw_rate_margin < 10.0):

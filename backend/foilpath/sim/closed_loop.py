@@ -52,6 +52,7 @@ from ..environment.estimator import make_estimator
 from ..environment.sensors import NavSensors, SensorConfig, unwrap_near
 from ..environment.terrain import Heightfield, bilinear_height
 from ..environment.wind import SteadyWind, WindField
+from ..guidance.fallback import TERRAIN_STRIKE_HEIGHT_M as _STRIKE_HEIGHT_M
 from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
 from ..guidance.homing import (
     HomingCommand,
@@ -95,8 +96,9 @@ from .settings import FOILPATH_PLANNER, GuidanceSettings
 __all__ = ["TERRAIN_STRIKE_HEIGHT_M", "Flight", "FlightSetup", "FlightUpdate",
            "GuidanceSettings", "LoopState", "simulate"]
 
-TERRAIN_STRIKE_HEIGHT_M = 5.0
-"""Ground contact where the terrain is this much above the target's ground is a strike."""
+TERRAIN_STRIKE_HEIGHT_M = _STRIKE_HEIGHT_M
+"""Ground contact where the terrain is this much above the target's ground is a strike, m
+(the Dubins fallback avoids such ground: ``guidance.fallback.terrain_safe_glide``)."""
 
 RESUME_MARGIN_M = 2.0
 """``dubins_resume`` runs the Bézier planner only while the Eq. 12 margin is above
@@ -673,9 +675,13 @@ class Flight:
         # the refresh keeps the turn being flown unless the other way is much shorter
         # (fallback.TURN_HYSTERESIS_RAD: a turn-around re-solved every second flips)
         turn = int(s.active.plan.extras.get("first_turn", 0))
-        newp = (into_wind_fallback if rule == "into_wind" else dubins_fallback)(
-            pred, self.target, (west[0], west[1]), fs.kinematics, fs.planner, fs.terrain,
-            turn=turn)
+        if rule == "into_wind":
+            newp = into_wind_fallback(pred, self.target, (west[0], west[1]), fs.kinematics,
+                                      fs.planner, fs.terrain, turn=turn)
+        else:  # a landing on safe ground away from the target keeps its heading too
+            newp = dubins_fallback(pred, self.target, (west[0], west[1]), fs.kinematics,
+                                   fs.planner, fs.terrain, turn=turn,
+                                   course_rad=s.active.plan.extras.get("terrain_course_rad"))
         newp = dataclasses.replace(
             newp, solve_time_s=time.perf_counter() - t_call, reason="Dubins refresh",
             extras={**newp.extras, "best_effort": rule} if rule else newp.extras)
