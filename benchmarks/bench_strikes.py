@@ -6,7 +6,9 @@ Flies, on the same draws, each terrain preset (``waimea-canyon``, ``mount-washin
 sample drop (``waimea-canyon-drop``, 24 runs, hand-off altitude ±15 m, wind ±20° and
 ±1 m/s, seed 1: ``foilpath_viewer.drop.campaign_from_drop``'s defaults), twice: with the
 ``foilpath`` profile as it is (``planner.terrain_best_effort: true``) and with the best
-effort off (the Dubins path aimed at the target, whatever it meets).  Per campaign and
+effort off (the Dubins path aimed at the target, whatever it meets); both arms have
+the homing approach's landing heading relaxed over high ground
+(``homing.glide_landing_height``).  Per campaign and
 arm: CEP50 / CEP90 (m), terrain strikes (ground contact more than
 ``TERRAIN_STRIKE_HEIGHT_M`` = 5 m above the target's ground), runs ending on the Dubins
 path, wall time; then the runs whose landing changed, with their misses.
@@ -22,8 +24,10 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from foilpath.campaign.executors import LocalExecutor  # noqa: E402
 from foilpath.campaign.montecarlo import run_campaign  # noqa: E402
@@ -63,11 +67,14 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=None, help="runs per campaign (default: "
                     "each campaign's own)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--json", type=Path, default=None,
+                    help="write every run record of both arms here")
     args = ap.parse_args(argv)
     print(f"terrain strikes (contact > {TERRAIN_STRIKE_HEIGHT_M:.0f} m above the target's "
           f"ground); {args.workers} workers, load average {os.getloadavg()[0]:.2f}")
     totals = {True: 0, False: 0}
     runs_all = 0
+    dump = {}
     with LocalExecutor(args.workers) as ex:
         for name in args.campaigns:
             base = viewer_campaign() if name == VIEWER else load_campaign(name)
@@ -80,6 +87,7 @@ def main(argv=None) -> int:
                 res = run_campaign(camp, ex)
                 s = summarize(res)
                 recs[on] = res.records
+                dump[f"{name} {'on' if on else 'off'}"] = [r.to_json() for r in res.records]
                 strikes = [r.index for r in res.records if r.terrain_strike]
                 totals[on] += len(strikes)
                 dubins = sum(r.final_plan_kind == "dubins" for r in res.records)
@@ -95,6 +103,8 @@ def main(argv=None) -> int:
                           f"{a.final_plan_kind} -> {b.final_plan_kind}")
     print(f"all {runs_all} runs: strikes without the best effort {totals[False]}, with it "
           f"{totals[True]}")
+    if args.json is not None:
+        args.json.write_text(json.dumps(dump))
     return 0
 
 

@@ -161,3 +161,67 @@ def test_a_ridge_under_the_glide_blocks_the_hand_over():
     # over the ridge the prediction ends on it, short of the target
     q = homing.homing_plan((-60.0, 0.0), 100.0, 0.0, (0.0, 0.0), wind, POLAR, 1.0, KIN, ridge)
     assert q.predicted_miss_m > 20.0
+
+
+def _slope(a_per_m: float, e0_m: float = 0.0):
+    """Terrain rising east of ``e0_m`` at ``a_per_m`` (flat 0 west of it), heights above the
+    target's ground."""
+    from foilpath.environment.terrain import Heightfield
+    ax = np.arange(-2000.0, 2001.0, 5.0)
+    e = ax[None, :] * np.ones((ax.size, 1))
+    return Heightfield(np.maximum(0.0, a_per_m * (e - e0_m)), -2000.0, -2000.0, 5.0, 5.0,
+                       name="slope", datum="target ground")
+
+
+@pytest.mark.parametrize("heading_deg, brake", [(90.0, 0.0), (60.0, 0.5), (120.0, 1.0)])
+def test_glide_landing_height_matches_the_closed_form_on_a_plane(heading_deg, brake):
+    """Straight glide onto the plane h = a e (the slope covers the whole glide): contact
+    when z0 - V_z t = a (e0 + g_e t), t = (z0 - a e0) / (V_z + a g_e); the zone's highest
+    ground is a (e_c + 20 m |g_e| / |g|), 20 m along the ground course past the contact."""
+    a = 0.4
+    hf = _slope(a, e0_m=-1000.0)  # h = 0.4 (e + 1000)
+    psi = math.radians(heading_deg)
+    wind = (-2.0, 1.0)
+    v, vz = float(np.interp(brake, DS, VH)), float(np.interp(brake, DS, VZ))
+    gn, ge = v * math.cos(psi) + wind[0], v * math.sin(psi) + wind[1]
+    n0, e0, z0 = 0.0, -990.0, 80.0  # 4 m of ground under the start
+    t = (z0 - a * (e0 + 1000.0)) / (vz + a * ge)
+    e_c = e0 + ge * t
+    want = a * (e_c + 1000.0 + 20.0 * ge / math.hypot(gn, ge))
+    got = homing.glide_landing_height(hf, n0, e0, z0, psi, brake, wind, POLAR)
+    assert got == pytest.approx(want, abs=0.05)  # bilinear on a plane: exact up to sampling
+
+
+def test_landing_heading_is_relaxed_off_a_slope():
+    """(K3) turns the heading into the wind (north) near the ground.  With the ground
+    rising northwards east of the vehicle, (K3)'s heading towards a target in the east
+    glides onto that slope: the heading is turned back towards the law's until the glide
+    lands on low ground.  Towards a target in the west (K3)'s glide lands low: unchanged."""
+    from foilpath.environment.terrain import Heightfield
+    ax = np.arange(-500.0, 501.0, 1.0)
+    nn, ee = np.meshgrid(ax, ax, indexing="ij")
+    hf = Heightfield(np.maximum(0.0, 2.0 * (nn - 1.0)) * np.clip((ee + 5.0) / 5.0, 0.0, 1.0),
+                     -500.0, -500.0, 1.0, 1.0, name="ramp", datum="target ground")
+    wind = (-5.0, 0.0)  # into the wind: north
+    n, e, z = 0.0, 0.0, 8.0  # 8 m up: (K3) holds the heading within 30° of north
+
+    def height(psi, brake):
+        return homing.glide_landing_height(hf, n, e, z, psi, brake, wind, POLAR)
+
+    for d, sign in (((0.0, 60.0), 1.0), ((0.0, -60.0), -1.0)):
+        plain = homing.homing_command(d, z, z, wind, POLAR, 1.0)
+        law = math.atan2(d[1] * VZ[0] / z - wind[1], d[0] * VZ[0] / z - wind[0])  # (K1)
+        assert plain.case == "short" and abs(math.degrees(law)) > 80.0
+        assert plain.heading_rad == pytest.approx(sign * math.radians(30.0), abs=1e-12)
+        got = homing.homing_command(d, z, z, wind, POLAR, 1.0, landing_height=height)
+        if sign < 0:  # the west: (K3)'s glide lands low, nothing changes
+            assert height(plain.heading_rad, 0.0) <= 5.0 and got == plain
+        else:  # the east: (K3)'s glide meets the slope; the relaxed one lands low
+            assert height(plain.heading_rad, 0.0) > 5.0
+            assert height(got.heading_rad, 0.0) <= 5.0
+            assert plain.heading_rad < got.heading_rad <= law
+            assert (got.brake, got.case) == (plain.brake, plain.case)
+    # flat ground: the predicate never binds, the command is bit-identical
+    d = (0.0, 60.0)
+    flat = homing.homing_command(d, z, z, wind, POLAR, 1.0, landing_height=lambda p, b: 0.0)
+    assert flat == homing.homing_command(d, z, z, wind, POLAR, 1.0)

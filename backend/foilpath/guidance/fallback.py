@@ -699,14 +699,20 @@ def _trial_glides(p0, psi0: float, z0: float, wind, params: KinematicParams, rho
     return n_c, e_c, n[rows, k2] - n[rows, k2 - 1], e[rows, k2] - e[rows, k2 - 1]
 
 
-def _zones_clear(terrain: Heightfield, n_c, e_c, dn, de, half_length_m: float) -> np.ndarray:
-    """:func:`landing_zone_clear` for many contacts at once (ground course (dn, de))."""
+def _zone_heights(terrain: Heightfield, n_c, e_c, dn, de, half_length_m: float) -> np.ndarray:
+    """Highest ground (m, target datum) within ``half_length_m`` of each contact along its
+    ground course (dn, de): the landing zone of :func:`landing_zone_clear`."""
     s = np.arange(-half_length_m, half_length_m + 0.5 * _ZONE_STEP_M, _ZONE_STEP_M)[None, :]
     d = np.hypot(dn, de)
     un = np.where(d > 1e-9, dn / np.where(d > 1e-9, d, 1.0), 0.0)[:, None]
     ue = np.where(d > 1e-9, de / np.where(d > 1e-9, d, 1.0), 0.0)[:, None]
-    h = _terrain_heights(terrain, n_c[:, None] + s * un, e_c[:, None] + s * ue)
-    return np.max(h, axis=1) <= TERRAIN_STRIKE_HEIGHT_M
+    return np.max(_terrain_heights(terrain, n_c[:, None] + s * un, e_c[:, None] + s * ue),
+                  axis=1)
+
+
+def _zones_clear(terrain: Heightfield, n_c, e_c, dn, de, half_length_m: float) -> np.ndarray:
+    """:func:`landing_zone_clear` for many contacts at once (ground course (dn, de))."""
+    return _zone_heights(terrain, n_c, e_c, dn, de, half_length_m) <= TERRAIN_STRIKE_HEIGHT_M
 
 
 def terrain_safe_glide(p0, psi0: float, z0: float, target, wind, params: KinematicParams,

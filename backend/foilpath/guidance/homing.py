@@ -37,7 +37,11 @@ Near the ground the heading is held within
 
     lim(z) = 30° + 60° clip((z_agl − 10 m) / 25 m, 0, 1)                         (K3)
 
-of into-the-wind (the landing counts as into the wind within 45°).
+of into-the-wind (the landing counts as into the wind within 45°).  Over terrain
+(``landing_height``), a heading that (K3) turns onto a glide coming down on high ground
+(a canyon's side slope: :func:`glide_landing_height`) is turned back towards the law's
+heading, a quarter of the way at a time, until the glide lands on low ground; if none
+does, the one landing lowest is flown.
 
 When to hand over (:func:`homing_reachable`): the loop switches from its plan to the
 homing approach once the wind estimate is at least ``GlideSettings.homing_wind_ratio``
@@ -50,6 +54,7 @@ to burn keeps its Bézier plan, whose loops burn it, until the cone of the brake
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import NamedTuple
@@ -59,7 +64,15 @@ import numpy as np
 from ..environment.terrain import Heightfield
 from ..geometry.angles import wrap_angle
 from ..vehicle.parameters import KinematicParams
-from .fallback import _fallback_plan, _terrain_heights, _truncate_at_contact, _turn_position
+from .fallback import (
+    TERRAIN_STRIKE_HEIGHT_M,
+    TERRAIN_ZONE_HALF_LENGTH_M,
+    _fallback_plan,
+    _terrain_heights,
+    _truncate_at_contact,
+    _turn_position,
+    _zone_heights,
+)
 from .plan import Plan, PlanKind
 
 SWITCH_M = 2.0
@@ -125,8 +138,50 @@ def needed_air_velocity(offset_ne, height_m: float, wind_ne, polar: tuple) -> tu
     return rn, re, np.hypot(rn, re)
 
 
+_GLIDE_STEP_M = 2.0  # ground spacing of glide_lands_low's samples, m
+_RELAX = (0.25, 0.5, 0.75, 1.0)  # fractions of the way back from (K3)'s heading to the law's
+
+
+def glide_landing_height(terrain: Heightfield, north_m: float, east_m: float,
+                         altitude_m: float, heading_rad: float, brake: float, wind_ne,
+                         polar: tuple) -> float:
+    """Highest ground, m above the target's, within ``TERRAIN_ZONE_HALF_LENGTH_M`` along
+    the ground course of where the straight glide at ``heading_rad`` and symmetric brake
+    ``brake`` (the polar's V_h(δ), V_z(δ), in the wind ``wind_ne``) from the given point
+    comes down (``fallback.landing_zone_clear``'s zone): at most
+    ``TERRAIN_STRIKE_HEIGHT_M`` is low ground.  ``altitude_m`` is above the target's
+    ground."""
+    ds, vh, vz = polar
+    v, sink = float(np.interp(brake, ds, vh)), float(np.interp(brake, ds, vz))
+    gn = v * math.cos(heading_rad) + wind_ne[0]
+    ge = v * math.sin(heading_rad) + wind_ne[1]
+    g = math.hypot(gn, ge)
+    floor = min(0.0, float(np.min(terrain.heights_m)))
+    t_end = max(altitude_m - floor, 0.0) / max(sink, 1e-3)
+    k = max(int(math.ceil(g * t_end / _GLIDE_STEP_M)), 1)
+    t = np.linspace(0.0, t_end, k + 1)
+    n, e = north_m + gn * t, east_m + ge * t
+    clr = altitude_m - sink * t - _terrain_heights(terrain, n, e)
+    below = np.flatnonzero(clr <= 0.0)
+    i = int(below[0]) if below.size else k
+    if i > 0 and below.size:
+        f = clr[i - 1] / (clr[i - 1] - clr[i])
+        nc, ec = n[i - 1] + f * (n[i] - n[i - 1]), e[i - 1] + f * (e[i] - e[i - 1])
+    else:
+        nc, ec = n[i], e[i]
+    un, ue = (gn, ge) if g > 1e-6 else (math.cos(heading_rad), math.sin(heading_rad))
+    return float(_zone_heights(terrain, np.array([nc]), np.array([ec]), np.array([un]),
+                               np.array([ue]), TERRAIN_ZONE_HALF_LENGTH_M)[0])
+
+
+def terrain_is_low(terrain: Heightfield | None) -> bool:
+    """True when no ground of ``terrain`` is more than ``TERRAIN_STRIKE_HEIGHT_M`` above
+    the target's (flat ground: no landing can strike, so the law needs no terrain check)."""
+    return terrain is None or float(np.max(terrain.heights_m)) <= TERRAIN_STRIKE_HEIGHT_M
+
+
 def homing_command(offset_ne, height_m: float, height_agl_m: float, wind_ne, polar: tuple,
-                   max_brake: float, side: int = 1) -> HomingCommand:
+                   max_brake: float, side: int = 1, landing_height=None) -> HomingCommand:
     """The homing law, Eqs. (K1)-(K3) of the module docstring.
 
     Parameters
@@ -145,17 +200,23 @@ def homing_command(offset_ne, height_m: float, height_agl_m: float, wind_ne, pol
         Largest symmetric brake, in (0, 1].
     side : int
         Side of the zig-zag leg at the previous call (+1 or −1).
+    landing_height : callable, optional
+        ``landing_height(heading_rad, brake) -> float``: the highest ground about where
+        the straight glide from the vehicle on that heading at that brake comes down, m
+        (:func:`glide_landing_height`); given over terrain, (K3) is relaxed towards the
+        law's heading when its own heading's glide comes down on high ground (module
+        docstring).
 
     Returns
     -------
     HomingCommand
     """
     return _command(offset_ne, height_m, height_agl_m, wind_ne, _polar_to(polar, max_brake),
-                    side)
+                    side, landing_height)
 
 
 def _command(offset_ne, height_m: float, height_agl_m: float, wind_ne, p: tuple,
-             side: int) -> HomingCommand:
+             side: int, landing_height=None) -> HomingCommand:
     """:func:`homing_command` on a polar ``p`` already cut at the largest brake."""
     ds, vh, vz = p
     rn, re, rm = needed_air_velocity(offset_ne, height_m, wind_ne, p)
@@ -163,18 +224,31 @@ def _command(offset_ne, height_m: float, height_agl_m: float, wind_ne, p: tuple,
     psi_w = math.atan2(-wind_ne[1], -wind_ne[0])
     lim = math.radians(30.0 + 60.0 * min(max((height_agl_m - 10.0) / 25.0, 0.0), 1.0))
 
-    def held(psi: float) -> float:  # (K3)
-        return psi_w + float(np.clip(wrap_angle(psi - psi_w), -lim, lim))
+    def held(psi: float, brake: float) -> float:  # (K3), relaxed over high ground
+        off = float(wrap_angle(psi - psi_w))
+        kept = psi_w + float(np.clip(off, -lim, lim))
+        if landing_height is None or abs(off) <= lim:
+            return kept
+        best, h_best = kept, landing_height(kept, brake)
+        back = float(wrap_angle(psi - kept))
+        for frac in _RELAX:
+            if h_best <= TERRAIN_STRIKE_HEIGHT_M:
+                break
+            cand = kept + frac * back
+            h = landing_height(cand, brake)
+            if h < h_best:
+                best, h_best = cand, h
+        return best
 
     if f[0] >= 0.0:
-        return HomingCommand(held(math.atan2(re[0], rn[0])), 0.0, "short", side)
+        return HomingCommand(held(math.atan2(re[0], rn[0]), 0.0), 0.0, "short", side)
     if f[-1] > 0.0:
         k = int(np.argmax(f > 0.0))  # f[k - 1] ≤ 0 < f[k] (k ≥ 1): interpolate the root
         x = f[k - 1] / (f[k - 1] - f[k])
         d = float(ds[k - 1] + x * (ds[k] - ds[k - 1]))
         psi = math.atan2(re[k - 1] + x * (re[k] - re[k - 1]),
                          rn[k - 1] + x * (rn[k] - rn[k - 1]))
-        return HomingCommand(held(psi), d, "reach", side)
+        return HomingCommand(held(psi, d), d, "reach", side)
     # too much energy at full brake: legs at ±off from r, whose component along r is |r|
     off = math.acos(min(float(rm[-1] / vh[-1]), 1.0))
     ang = math.atan2(re[-1], rn[-1])
@@ -185,7 +259,7 @@ def _command(offset_ne, height_m: float, height_agl_m: float, wind_ne, p: tuple,
         side = -1
     elif side < 0 and lat > SWITCH_M:
         side = 1
-    return HomingCommand(held(ang + side * off), float(ds[-1]), "long", side)
+    return HomingCommand(held(ang + side * off, float(ds[-1])), float(ds[-1]), "long", side)
 
 
 class TurnOnto(NamedTuple):
@@ -269,6 +343,7 @@ def homing_plan(position_ne, altitude_m: float, yaw_rad: float, target_ne, wind_
     n, e, z, psi = float(position_ne[0]), float(position_ne[1]), float(altitude_m), float(yaw_rad)
     step = params.yaw_rate_max_rad_s * dt_s
     side, t = 1, 0.0
+    low = terrain_is_low(terrain)
     out = [(t, n, e, z, psi)]
     first = None
     while t < max_time_s:
@@ -276,7 +351,9 @@ def homing_plan(position_ne, altitude_m: float, yaw_rad: float, target_ne, wind_
              else _terrain_heights(terrain, np.array([n]), np.array([e]))[0])
         if z - g <= 0.0:
             break
-        cmd = _command((tn - n, te - e), z, z - g, wind_ne, cut, side)
+        ok = (None if low else functools.partial(glide_landing_height, terrain, n, e, z,
+                                                 wind_ne=wind_ne, polar=polar))
+        cmd = _command((tn - n, te - e), z, z - g, wind_ne, cut, side, ok)
         first = first or cmd.case
         side = cmd.side
         dpsi = min(max(float(wrap_angle(cmd.heading_rad - psi)), -step), step)

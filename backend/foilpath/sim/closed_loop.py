@@ -56,10 +56,12 @@ from ..guidance.fallback import TERRAIN_STRIKE_HEIGHT_M as _STRIKE_HEIGHT_M
 from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
 from ..guidance.homing import (
     HomingCommand,
+    glide_landing_height,
     homing_clear,
     homing_command,
     homing_plan,
     homing_reachable,
+    terrain_is_low,
     turn_onto,
 )
 from ..guidance.plan import GuidanceState, Plan, PlanKind, PlannerConfig
@@ -445,6 +447,8 @@ class Flight:
         self._w = None
         self.polar = brake_polar(fs.vehicle) if self.g.glide.control else None
         self.flat_terrain = not np.any(fs.terrain.heights_m)  # a DEM of zeros (paper-flat)
+        # no ground high enough for a strike: the homing law needs no terrain check
+        self.low_terrain = terrain_is_low(fs.terrain)
         self.t_glide = None
 
         g0 = bilinear_height(*self.hf_args, st0.north_m, st0.east_m)
@@ -935,9 +939,13 @@ class Flight:
         """The homing law (:func:`~foilpath.guidance.homing.homing_command`) at the
         sensed state in the crab-filtered wind estimate."""
         s = self.s
+        w = self._homing_wind()
+        ok = (None if self.low_terrain else functools.partial(
+            glide_landing_height, self.fs.terrain, nav.north_m, nav.east_m, nav.altitude_m,
+            wind_ne=w, polar=self.polar))
         cmd = homing_command((self.target[0] - nav.north_m, self.target[1] - nav.east_m),
-                             nav.altitude_m, nav.height_m, self._homing_wind(), self.polar,
-                             self.g.glide.max_brake, s.homing_side)
+                             nav.altitude_m, nav.height_m, w, self.polar,
+                             self.g.glide.max_brake, s.homing_side, ok)
         s.homing_side = cmd.side
         return cmd
 
