@@ -138,7 +138,7 @@ def needed_air_velocity(offset_ne, height_m: float, wind_ne, polar: tuple) -> tu
     return rn, re, np.hypot(rn, re)
 
 
-_GLIDE_STEP_M = 2.0  # ground spacing of glide_lands_low's samples, m
+_GLIDE_STEP_M = 2.0  # ground spacing of glide_landing_height's samples, m
 _RELAX = (0.25, 0.5, 0.75, 1.0)  # fractions of the way back from (K3)'s heading to the law's
 
 
@@ -160,18 +160,12 @@ def glide_landing_height(terrain: Heightfield, north_m: float, east_m: float,
     t_end = max(altitude_m - floor, 0.0) / max(sink, 1e-3)
     k = max(int(math.ceil(g * t_end / _GLIDE_STEP_M)), 1)
     t = np.linspace(0.0, t_end, k + 1)
-    n, e = north_m + gn * t, east_m + ge * t
-    clr = altitude_m - sink * t - _terrain_heights(terrain, n, e)
-    below = np.flatnonzero(clr <= 0.0)
-    i = int(below[0]) if below.size else k
-    if i > 0 and below.size:
-        f = clr[i - 1] / (clr[i - 1] - clr[i])
-        nc, ec = n[i - 1] + f * (n[i] - n[i - 1]), e[i - 1] + f * (e[i] - e[i - 1])
-    else:
-        nc, ec = n[i], e[i]
+    _, n, e, _, _, _ = _truncate_at_contact(t, north_m + gn * t, east_m + ge * t,
+                                            altitude_m - sink * t,
+                                            np.full(t.shape, heading_rad), terrain)
     un, ue = (gn, ge) if g > 1e-6 else (math.cos(heading_rad), math.sin(heading_rad))
-    return float(_zone_heights(terrain, np.array([nc]), np.array([ec]), np.array([un]),
-                               np.array([ue]), TERRAIN_ZONE_HALF_LENGTH_M)[0])
+    return float(_zone_heights(terrain, n[-1:], e[-1:], np.array([un]), np.array([ue]),
+                               TERRAIN_ZONE_HALF_LENGTH_M)[0])
 
 
 def terrain_is_low(terrain: Heightfield | None) -> bool:
