@@ -629,12 +629,17 @@ def _turn_then_glide(p0, psi0: float, psi_f: float, sigma: int, rho: float) -> D
     """Air-frame path: a turn of sign ``sigma`` (+1 right, -1 left) from ``psi0`` onto
     the heading ``psi_f`` (none when they are equal), after which the track of
     :func:`_dubins_track` flies straight on until ground contact."""
-    d = float(wrap_angle(psi_f - psi0))
-    arc = (d if sigma > 0 else -d) % (2.0 * math.pi)
-    if arc >= 2.0 * math.pi - 1e-12:
-        arc = 0.0
+    arc = float(_turn_arcs(np.float64(psi_f), psi0, np.int64(sigma)))
     return DubinsPath("RSR" if sigma > 0 else "LSL", (rho * arc, 0.0, 0.0), rho,
                       (float(p0[0]), float(p0[1])), float(psi0))
+
+
+def _turn_arcs(psi_f, psi0: float, sigma):
+    """Turn angle(s), rad in [0, 2 pi), from ``psi0`` onto ``psi_f`` with turn sign(s)
+    ``sigma`` (+1 right: psi increasing; -1 left); a full turn counts as none."""
+    d = np.asarray(wrap_angle(psi_f - psi0), dtype=float)
+    arc = np.where(sigma > 0, d, -d) % (2.0 * math.pi)
+    return np.where(arc >= 2.0 * math.pi - 1e-12, 0.0, arc)
 
 
 def _kept_within(best_miss: float) -> float:
@@ -665,9 +670,7 @@ def _trial_glides(p0, psi0: float, z0: float, wind, params: KinematicParams, rho
         direction: the final ground course), m.
     """
     v, vz, kyr = params.v_ss_mps, params.v_z_mps, params.k_yr_m_per_rad
-    d = np.asarray(wrap_angle(psi_f - psi0), dtype=float)
-    arc = np.where(sigma > 0, d, -d) % (2.0 * math.pi)
-    arc = np.where(arc >= 2.0 * math.pi - 1e-12, 0.0, arc) * rho  # arc length, m
+    arc = _turn_arcs(psi_f, psi0, sigma) * rho  # arc length, m
     floor = min(0.0, float(np.min(terrain.heights_m)))
     s_max = float(np.max(arc)) + (z0 - floor) * v / vz + 2.0 * step_m
     s = np.arange(0.0, s_max + step_m, step_m)[None, :]

@@ -175,11 +175,13 @@ class PlannerConfig:
     downwind_excursion_min_m : float
         The least D, m.
     terrain_best_effort : bool
-        On (Foilpath): when the Dubins fallback's path to the target would meet the
-        terrain above the strike height (``fallback.TERRAIN_STRIKE_HEIGHT_M``) or land
-        away from the target on rising ground, it flies the landing nearest the target
+        On (Foilpath): when the Dubins fallback's path to the target would come down on
+        ground more than the strike height above the target's
+        (``fallback.TERRAIN_STRIKE_HEIGHT_M``), it flies the landing nearest the target
         on low ground instead (``fallback.terrain_safe_glide``).  Off: the paper's Dubins
-        path to the target, whatever it meets (Sec. II.D).
+        path to the target, whatever it meets (Sec. II.D).  The homing approach's
+        landing turn is kept off high ground whatever this says
+        (``homing.glide_landing_height``).
     """
 
     n_per_curve: int = 50
