@@ -107,6 +107,7 @@ def _check_outputs(fn, *a):
 
 def cmd_plan(args) -> int:
     from .guidance.planner import plan
+    from .sim.closed_loop import initial_plan
 
     outs = _check_outputs(_outputs, args.scenarios, args.out, "plan")
     if outs is None:
@@ -115,12 +116,17 @@ def cmd_plan(args) -> int:
     for src, dst, setup in _setups(args, outs, status):
         for n in _notes(setup):
             print(f"  {Path(src).stem}: {n}", file=sys.stderr)
-        p = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics, setup.planner,
-                 setup.terrain)
+        p = initial_plan(setup)
         print(f"{Path(src).stem}: {plan_text(p)}")
+        doc = p.to_json()
+        if args.raw:
+            raw = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics,
+                       setup.planner, setup.terrain)
+            print(f"  planner alone (nominal wind, no reserve): {plan_text(raw)}")
+            doc["raw_plan"] = raw.to_json()
         if dst is not None:
             from .sim.results import no_negative_zero
-            write_json_atomic(dst, no_negative_zero(p.to_json()))
+            write_json_atomic(dst, no_negative_zero(doc))
     return status[0]
 
 
@@ -177,15 +183,13 @@ def cmd_identify(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .guidance.planner import plan
     from .scenario import build, embedded_scenarios, load_scenario
+    from .sim.closed_loop import initial_plan
 
     print("Foilpath demo: planning every embedded scenario "
           f"({', '.join(embedded_scenarios())})")
     for name in embedded_scenarios():
-        setup = build(load_scenario(name))
-        p = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics, setup.planner,
-                 setup.terrain)
+        p = initial_plan(build(load_scenario(name)))
         print(f"  {name:30s} {plan_text(p).splitlines()[0]}")
     return 0
 
@@ -207,9 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="foilpath", description=__doc__.splitlines()[0])
     ap.add_argument("--version", action="version", version=f"foilpath {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    p = sub.add_parser("plan", help="plan terminal guidance for one or more scenario files")
+    p = sub.add_parser("plan", help="the plan a flight of each scenario starts on")
     p.add_argument("scenarios", nargs="+", help="scenario JSON files (or embedded names)")
     p.add_argument("--out", help="PLAN.json for one scenario, or a directory for several")
+    p.add_argument("--raw", action="store_true",
+                   help="also the planner's answer alone (nominal wind, no energy reserve), "
+                        "as raw_plan")
     p.set_defaults(func=cmd_plan)
     s = sub.add_parser("simulate", help="fly scenarios closed-loop on the 6DOF plant")
     s.add_argument("scenarios", nargs="+", help="scenario JSON files (or embedded names)")

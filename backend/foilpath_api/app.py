@@ -185,9 +185,10 @@ class Service:
             raise ApiError(500, f"the worker running {task} died: {exc}") from None
         return _reply(raw, task)
 
-    async def plan(self, sc) -> Response:
+    async def plan(self, sc, raw: bool = False) -> Response:
         doc, _, _ = self.scenario_request(sc)
-        body = await self.run("plan", {"scenario": doc}, self.settings.plan_timeout_s,
+        body = await self.run("plan", {"scenario": doc, "raw": raw},
+                              self.settings.plan_timeout_s,
                               "FOILPATH_PLAN_TIMEOUT_S")
         return Response(body, media_type=JSON)
 
@@ -268,6 +269,9 @@ _UPLOAD_BODY = {"requestBody": {"required": True, "content": {"multipart/form-da
         "fill_voids": {"type": "string", "enum": ["interpolate", "refuse"]}}}}}}}
 
 IdPath = Annotated[str, PathParam(max_length=64)]
+RawQuery = Annotated[bool, Query(description=(
+    "Also return the planner's answer alone (the scenario's nominal wind, no energy "
+    "reserve) as `raw_plan`. The plan itself is always the one the flight starts on."))]
 
 
 #: POST paths whose work runs in the worker pool (shed early when it is saturated).
@@ -427,9 +431,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.post("/v1/plan", openapi_extra=_json_body("ServiceScenario"), tags=["plan"],
               responses={200: {"model": dm.PlanOut, "description": "The plan"},
                          **plan_errors})
-    async def post_plan(request: Request):
-        raw = await read_json_body(request, settings.max_body_bytes)
-        return await svc.plan(parse_scenario_body(raw, settings))
+    async def post_plan(request: Request, raw: RawQuery = False):
+        body = await read_json_body(request, settings.max_body_bytes)
+        return await svc.plan(parse_scenario_body(body, settings), raw)
 
     @app.post("/v1/simulate", openapi_extra=_json_body("ServiceScenario"), status_code=201,
               tags=["simulate"], responses={201: {"model": dm.SimulationOut,
@@ -448,8 +452,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.post("/v1/scenarios/{sid}/plan", tags=["plan"],
               responses={200: {"model": dm.PlanOut, "description": "The plan"},
                          **_error_responses(404, 422, 503, 504)})
-    async def plan_stored(sid: IdPath):
-        return await svc.plan(_stored_scenario(sid))
+    async def plan_stored(sid: IdPath, raw: RawQuery = False):
+        return await svc.plan(_stored_scenario(sid), raw)
 
     @app.post("/v1/scenarios/{sid}/simulate", status_code=201, tags=["simulate"],
               responses={201: {"model": dm.SimulationOut, "description": "The stored result"},

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class _Open(BaseModel):
@@ -80,6 +80,9 @@ class PlanOut(_Open):
     reason: str
     target_ground_elevation_m: float | None
     height_datum: str
+    raw_plan: dict[str, Any] | None = Field(
+        None, description="With `?raw=true` only: the planner's answer alone (nominal wind, "
+        "no energy reserve). The plan above is the one the flight starts on.")
 
 
 class TerrainRefOut(BaseModel):

@@ -71,12 +71,16 @@ def _datum(hf) -> str:
 
 
 def task_plan(doc: dict) -> dict:
+    """The plan the flight starts on (``foilpath.sim.closed_loop.initial_plan``); with
+    ``doc["raw"]`` also the planner's answer alone as ``raw_plan``."""
     from foilpath.guidance.planner import plan
+    from foilpath.sim.closed_loop import initial_plan
 
     setup, hf = _setup(doc)
-    p = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics, setup.planner,
-             setup.terrain)
-    out = p.to_json()
+    out = initial_plan(setup).to_json()
+    if doc.get("raw"):
+        out["raw_plan"] = plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics,
+                               setup.planner, setup.terrain).to_json()
     out["target_ground_elevation_m"] = setup.target_ground_elevation_m
     out["height_datum"] = _datum(hf)
     return out

@@ -30,7 +30,8 @@ def _with_handoff(sc, cell):
 
 
 def _cli_plan(setup):
-    """What ``cmd_plan`` computes for a built scenario."""
+    """What ``foilpath plan --raw`` computes as ``raw_plan`` for a built scenario (the planner
+    alone; ``foilpath plan`` answers with the flight's first plan)."""
     return plan(setup.state, setup.target_ne, setup.wind_ne, setup.kinematics, setup.planner,
                 setup.terrain)
 

@@ -1,11 +1,21 @@
-"""The compiled kernels of ``sim.reference`` give the numpy expressions' values bit for bit.
+"""The compiled kernels of ``sim.reference`` give the numpy expressions' values.
 
 ``ActivePlan.__call__`` (the desired yaw over the MPC horizon with crab compensation) and
 ``ActivePlan.cross_track`` / ``d_err`` (Eq. 13) run every simulation step; they are
 compiled (``tracked_yaw``, ``crab_yaw``, ``plan_point``) with the same operations in the
-same order as the numpy code they replaced, so a flight is the same flight.  The
-reference here is that numpy code, written out: ``np.interp``, the wind triangle of
-``guidance.fallback.wind_triangle`` (Eq. F1) and ``geometry.angles.wrap_angle``.
+same order as the numpy code they replaced.  The reference here is that numpy code,
+written out: ``np.interp``, the wind triangle of ``guidance.fallback.wind_triangle``
+(Eq. F1) and ``geometry.angles.wrap_angle``.
+
+Two code paths, two kinds of agreement (docs/develop.md, "Across machines"):
+
+- the desired yaw goes through ``arctan2``, ``sin``, ``cos`` and ``arcsin``.  The compiled
+  kernel calls the C library; numpy dispatches these to its own SIMD code where the CPU
+  has it (AVX-512 on x86-64), which may differ by an ulp or so.  So they are compared
+  within ``YAW_ATOL_RAD`` = 1e-12 rad: about 100 ulps of a 3 rad angle, and a
+  physically meaningless heading (1e-9 m of cross-track at 1 km);
+- ``plan_point`` is interpolation, subtraction, multiplication and ``sqrt``: IEEE
+  operations rounded exactly on every CPU, so the values are equal bit for bit.
 """
 
 from __future__ import annotations
@@ -53,11 +63,16 @@ def _numpy_reference(a: ActivePlan, ts: np.ndarray) -> np.ndarray:
     return np.where(ok, base + wrap_angle(hdg - base), base + a.corr)
 
 
+YAW_ATOL_RAD = 1e-12
+"""Bound between the compiled desired yaw and numpy's (rad): transcendental functions of
+two libraries (module docstring)."""
+
+
 @pytest.mark.parametrize("seed", range(12))
 def test_compiled_desired_yaw_equals_the_numpy_expressions(seed):
     """Winds from calm to 1.4 V (both wind-triangle roots), crosswinds beyond the clip,
-    cross-track corrections, horizons before, inside and after the plan: equal bit for
-    bit, and both branches of the crab (held course and fallback) occur."""
+    cross-track corrections, horizons before, inside and after the plan: equal within
+    ``YAW_ATOL_RAD``, and both branches of the crab (held course and fallback) occur."""
     rng = np.random.default_rng(seed)
     a = ActivePlan(_plan(rng), t0=rng.uniform(0.0, 30.0), dt=0.02,
                    cross_limit=None if seed % 4 == 3 else 0.95)
@@ -72,7 +87,7 @@ def test_compiled_desired_yaw_equals_the_numpy_expressions(seed):
         ts = t + 0.02 * np.arange(126)
         got = a(ts)
         ref = _numpy_reference(a, ts)
-        np.testing.assert_array_equal(got, ref)
+        np.testing.assert_allclose(got, ref, rtol=0.0, atol=YAW_ATOL_RAD)
         base = a.desired.at(ts)
         fallback += int(np.sum(got == base + a.corr))
         held += int(np.sum(got != base + a.corr))

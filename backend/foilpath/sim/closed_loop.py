@@ -96,7 +96,7 @@ from .results import (
 from .settings import FOILPATH_PLANNER, GuidanceSettings
 
 __all__ = ["TERRAIN_STRIKE_HEIGHT_M", "Flight", "FlightSetup", "FlightUpdate",
-           "GuidanceSettings", "LoopState", "simulate"]
+           "GuidanceSettings", "LoopState", "initial_plan", "simulate"]
 
 TERRAIN_STRIKE_HEIGHT_M = _STRIKE_HEIGHT_M
 """Ground contact where the terrain is this much above the target's ground is a strike, m
@@ -1111,3 +1111,28 @@ def simulate(setup) -> SimulationResult:
     SimulationResult
     """
     return Flight(setup).run()
+
+
+def initial_plan(setup) -> Plan:
+    """The plan a flight of ``setup`` starts on: the one answer of ``foilpath plan``,
+    ``POST /v1/plan`` and the viewer's Plan (issue 28: the plan you see is the plan you fly).
+
+    It is the plan :class:`Flight` makes at hand-off, made by constructing that flight:
+    the planning wind is the estimator's after its warm-up window (the gusts and noise of
+    ``FlightSetup.seed``), low-passed as the flight does; the approach wind is the
+    filtered one; the energy reserve of the glide control (``GlideSettings``) is applied.
+    So it depends on the scenario's seed, as the flight does.  The planner's answer in
+    the scenario's nominal wind without the reserve (what the paper's planner alone would
+    draw) is :func:`foilpath.guidance.planner.plan` on ``setup.wind_ne``.
+
+    Parameters
+    ----------
+    setup : FlightSetup
+        Or any object with a ``flight`` attribute holding one (``scenario.ScenarioSetup``).
+
+    Returns
+    -------
+    Plan
+        Bit for bit the first record of ``simulate(setup).plans``.
+    """
+    return Flight(setup).records[0].plan
