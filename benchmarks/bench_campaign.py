@@ -43,6 +43,7 @@ from foilpath.campaign.montecarlo import run_campaign  # noqa: E402
 from foilpath.campaign.report import write_report  # noqa: E402
 from foilpath.campaign.spec import load_campaign, parse_campaign  # noqa: E402
 from foilpath.campaign.summary import format_table, summarize  # noqa: E402
+from foilpath.progress import progress_bar  # noqa: E402
 from foilpath.units import FT  # noqa: E402
 
 WALL_TARGET_S = 60.0
@@ -60,8 +61,7 @@ def source_fingerprint() -> str:
 
 
 def _bar(desc: str, total: int):
-    from tqdm import tqdm
-    bar = tqdm(total=total, desc=desc, unit="run", file=sys.stderr, leave=False)
+    bar = progress_bar(total, sys.stderr, desc)
     return bar, (lambda done, _total: bar.update(done - bar.n))
 
 

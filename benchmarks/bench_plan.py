@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from foilpath.progress import progress_iter
+
 sys.path.insert(0, str(Path(__file__).parent))
 from corpus import hard_cases, paper_like  # noqa: E402
 from foilpath.guidance.planner import plan, warmup  # noqa: E402
@@ -33,12 +35,7 @@ def main() -> None:
     times, evals, kinds, ncs = [], [], collections.Counter(), collections.Counter()
     per_label = collections.defaultdict(list)
     kinds_in_order = []
-    try:
-        from tqdm import tqdm
-        it = tqdm(cases, desc="planning", unit="plan", file=sys.stderr)
-    except ImportError:
-        it = cases
-    for label, st, w in it:
+    for label, st, w in progress_iter(cases, sys.stderr, "planning", unit="plan"):
         reps = []
         for _ in range(REPEATS):
             t0 = time.perf_counter()

@@ -32,6 +32,7 @@ import numpy as np  # noqa: E402
 
 from foilpath.campaign.executors import LocalExecutor  # noqa: E402
 from foilpath.guidance.planner import warmup  # noqa: E402
+from foilpath.progress import progress_bar  # noqa: E402
 from foilpath.reach import inputs_of, plan_cell, reach_map  # noqa: E402
 from foilpath.reach.report import write_outputs  # noqa: E402
 from foilpath.scenario import build, load_scenario  # noqa: E402
@@ -41,9 +42,7 @@ OUT = Path(__file__).resolve().parents[1] / "out" / "bench-reach"
 
 
 def _bar(desc: str):
-    from tqdm import tqdm
-    bar = tqdm(total=0, desc=desc, unit="plan", file=sys.stderr, leave=False,
-               disable=not sys.stderr.isatty())  # no bar redrawn into logs and pipes
+    bar = progress_bar(0, sys.stderr, desc, unit="plan")  # lines, not a bar, in logs
 
     def progress(done: int, total: int) -> None:
         if bar.total != total:

@@ -18,6 +18,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from corpus import paper_like  # noqa: E402
+from foilpath.progress import progress_iter  # noqa: E402
 from foilpath.scenario import build, parse_scenario, reference_kinematics  # noqa: E402
 from foilpath.sim.closed_loop import simulate  # noqa: E402
 
@@ -42,12 +43,7 @@ def main() -> None:
               enumerate(cases)]
     simulate(setups[0])  # compile / load caches outside the timing
     wall, flight, plan_t, n_plans, misses = [], [], [], [], []
-    try:
-        from tqdm import tqdm
-        it = tqdm(setups, desc="flying", unit="run", file=sys.stderr)
-    except ImportError:
-        it = setups
-    for s in it:
+    for s in progress_iter(setups, sys.stderr, "flying"):
         t0 = time.perf_counter()
         r = simulate(s)
         wall.append(time.perf_counter() - t0)

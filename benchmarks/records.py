@@ -42,7 +42,6 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sim import N_RUNS, scenario_doc  # noqa: E402
 from corpus import paper_like  # noqa: E402
-
 from foilpath.campaign.executors import LocalExecutor  # noqa: E402
 from foilpath.campaign.montecarlo import run_campaign  # noqa: E402
 from foilpath.campaign.spec import load_campaign  # noqa: E402

@@ -19,6 +19,7 @@ import threading
 from pathlib import Path
 
 from ..io.files import OutputPathError, writable_folder
+from ..progress import LineProgress, progress_bar  # noqa: F401  (re-exported)
 from .executors import make_executor
 from .montecarlo import METHODS, run_campaign
 from .presets import preset_names
@@ -49,47 +50,6 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_campaign)
     return p
-
-
-class LineProgress:
-    """Progress for a stream that is not a terminal: one line at each quarter (and at the
-    end), instead of a bar redrawn hundreds of times into a log.
-
-    ``update(n)`` / ``set_postfix_str`` / ``close`` / ``n`` mimic the part of tqdm used here.
-    """
-
-    def __init__(self, total: int, stream, desc: str = "", steps: int = 4):
-        self.total = max(int(total), 1)
-        self.stream = stream
-        self.desc = desc
-        self.steps = steps
-        self.n = 0
-        self._shown = 0
-        self._postfix = ""
-
-    def set_postfix_str(self, text: str) -> None:
-        self._postfix = text
-
-    def update(self, k: int = 1) -> None:
-        self.n += k
-        level = self.n * self.steps // self.total
-        if level > self._shown:
-            self._shown = level
-            extra = f" [{self._postfix}]" if self._postfix else ""
-            print(f"{self.desc}: {self.n}/{self.total} runs{extra}", file=self.stream,
-                  flush=True)
-
-    def close(self) -> None:
-        pass
-
-
-def progress_bar(total: int, stream, desc: str):
-    """tqdm on a terminal, :class:`LineProgress` otherwise."""
-    isatty = getattr(stream, "isatty", None)
-    if isatty is not None and isatty():
-        from tqdm import tqdm
-        return tqdm(total=total, file=stream, unit="run", desc=desc)
-    return LineProgress(total, stream, desc)
 
 
 def cmd_campaign(args) -> int:
