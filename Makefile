@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.cache/numba
 export MPLBACKEND ?= Agg
 
-.PHONY: run test lint bench bench-plan bench-terrain bench-sim bench-campaign bench-api bench-highwind bench-reach bench-sensing bench-strikes clean terrain-data
+.PHONY: run test test-simd lint bench bench-plan bench-terrain bench-sim bench-campaign bench-api bench-highwind bench-reach bench-sensing bench-strikes clean terrain-data
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -23,6 +23,23 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -n 2 tests
+
+# The numerical kernel tests again on numpy's baseline SIMD code (every dispatched feature
+# group off: AVX2/FMA3 and AVX-512 on x86-64) and with numpy's transcendental functions
+# one ulp up (tests/ulp_audit.py), so a test that compares numpy with the compiled kernels
+# (libm) bit for bit fails on any machine, not only on an AVX-512 one (docs/develop.md,
+# "Across machines").  .ci/run runs it after `make test` (whose run warms the kernel cache).
+NPY_BASELINE_ONLY := X86_V3 X86_V4 AVX512_ICL AVX512_SPR
+KERNEL_TESTS := tests/sim/test_reference_kernels.py tests/test_terrain.py \
+	tests/guidance/test_native.py tests/guidance/test_turn_polar.py tests/test_mpc.py \
+	tests/test_dryden.py tests/test_sixdof.py tests/test_dubins.py tests/test_fallback.py \
+	tests/sim/test_closed_loop.py tests/guidance/test_planner.py tests/test_wind.py
+test-simd: $(STAMP)
+	@NPY_DISABLE_CPU_FEATURES="$(NPY_BASELINE_ONLY)" $(BIN)/python -c \
+	  "from numpy._core._multiarray_umath import __cpu_dispatch__ as d, __cpu_features__ as f; \
+	  print('second pass, numpy dispatch groups enabled:', [x for x in d if f[x]] or 'none')"
+	NPY_DISABLE_CPU_FEATURES="$(NPY_BASELINE_ONLY)" PYTHONPATH=tests $(BIN)/python -m pytest \
+	  -p ulp_audit -n 2 $(KERNEL_TESTS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

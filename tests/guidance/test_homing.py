@@ -14,7 +14,7 @@ from foilpath.guidance import homing
 from foilpath.vehicle.parameters import KinematicParams
 
 # the reference vehicle's straight-glide polar against symmetric brake, every 0.1
-# (sim.closed_loop.brake_polar, docs/vehicle.md): airspeed 7.56 -> 4.48 m/s
+# (sim.glide_control.brake_polar, docs/vehicle.md): airspeed 7.56 -> 4.48 m/s
 DS = np.linspace(0.0, 1.0, 11)
 VH = np.array([7.56, 7.08, 6.65, 6.27, 5.92, 5.61, 5.34, 5.09, 4.87, 4.66, 4.48])
 VZ = np.array([4.11, 4.32, 4.46, 4.55, 4.60, 4.62, 4.62, 4.60, 4.57, 4.53, 4.48])

@@ -13,7 +13,7 @@ import pytest
 
 from foilpath.control.mpc import MPCConfig, MPCController, mpc_gains
 from foilpath.scenario import build, load_scenario
-from foilpath.sim import closed_loop
+from foilpath.sim import glide_control
 from foilpath.sim.closed_loop import simulate
 from foilpath.vehicle.reference import REFERENCE_VEHICLE
 
@@ -34,12 +34,12 @@ def test_controllers_share_frozen_gains_but_not_their_state():
 def test_trim_cache_is_keyed_by_value_and_hands_out_copies():
     twin = dataclasses.replace(REFERENCE_VEHICLE)
     assert twin is not REFERENCE_VEHICLE and twin == REFERENCE_VEHICLE
-    tr1, arr1 = closed_loop._trim(REFERENCE_VEHICLE)
-    tr2, arr2 = closed_loop._trim(twin)
+    tr1, arr1 = glide_control.vehicle_trim(REFERENCE_VEHICLE)
+    tr2, arr2 = glide_control.vehicle_trim(twin)
     assert tr1 is tr2 and arr1 is not arr2
     np.testing.assert_array_equal(arr1, arr2)
     heavier = dataclasses.replace(REFERENCE_VEHICLE, mass_kg=REFERENCE_VEHICLE.mass_kg * 1.2)
-    assert closed_loop._trim(heavier)[0].airspeed_mps != tr1.airspeed_mps
+    assert glide_control.vehicle_trim(heavier)[0].airspeed_mps != tr1.airspeed_mps
 
 
 def _key(r):

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from foilpath.scenario import build, load_scenario, parse_scenario
-from foilpath.sim.closed_loop import brake_polar, glide_brake, simulate
+from foilpath.sim.closed_loop import simulate
+from foilpath.sim.glide_control import brake_polar, glide_brake
 from foilpath.sim.results import EventKind
 from foilpath.vehicle.reference import REFERENCE_VEHICLE, trim
 
@@ -103,7 +104,7 @@ def test_brake_commands_keep_the_turn_when_the_symmetric_brake_yields():
     """Each brake is the turn's share plus δ_s, clipped at 1: with δ_s = 1 the clip
     eats the whole turn (right − left = 0), with δ_s ≤ 1 − |δ_a| (steering priority)
     right − left = δ_a exactly."""
-    from foilpath.sim.closed_loop import brake_commands
+    from foilpath.sim.glide_control import brake_commands
 
     left, right = brake_commands(0.5, 1.0)
     assert right - left == 0.0

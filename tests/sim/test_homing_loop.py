@@ -62,7 +62,7 @@ def test_no_hand_over_when_the_laws_own_prediction_misses(monkeypatch):
     from foilpath.environment.terrain import Heightfield
     from foilpath.environment.wind import SteadyWind
     from foilpath.guidance.plan import GuidanceState
-    from foilpath.sim import closed_loop
+    from foilpath.sim import homing_handover
     from foilpath.sim.closed_loop import FlightSetup
 
     fs = FlightSetup(name="hw-5", seed=1005, terrain=Heightfield.flat(), target_ne=(0.0, 0.0),
@@ -72,7 +72,7 @@ def test_no_hand_over_when_the_laws_own_prediction_misses(monkeypatch):
                      estimator={"kind": "true"})
     r = simulate(fs)
     assert r.miss_distance_m <= 40.0
-    monkeypatch.setattr(closed_loop, "HOMING_MAX_PREDICTED_MISS_M", float("inf"))
+    monkeypatch.setattr(homing_handover, "HOMING_MAX_PREDICTED_MISS_M", float("inf"))
     loose = simulate(fs)
     assert "homing" in [p.plan.kind for p in loose.plans]
     assert loose.miss_distance_m > 100.0

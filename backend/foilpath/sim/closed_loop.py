@@ -42,7 +42,6 @@ import functools
 import math
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,34 +49,27 @@ from ..control.mpc import MPCConfig, MPCController
 from ..control.turn_model import TurnModel
 from ..environment.estimator import make_estimator
 from ..environment.sensors import NavSensors, SensorConfig, unwrap_near
-from ..environment.terrain import Heightfield, bilinear_height
-from ..environment.wind import SteadyWind, WindField
+from ..environment.terrain import bilinear_height
+from ..environment.wind import WindField
 from ..guidance.fallback import TERRAIN_STRIKE_HEIGHT_M as _STRIKE_HEIGHT_M
 from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
 from ..guidance.homing import (
     HomingCommand,
     glide_landing_height,
-    homing_clear,
     homing_command,
-    homing_plan,
-    homing_reachable,
     terrain_is_low,
-    turn_onto,
 )
-from ..guidance.plan import GuidanceState, Plan, PlanKind, PlannerConfig
+from ..guidance.plan import GuidanceState, Plan, PlanKind
 from ..guidance.planner import plan as bezier_plan
 from ..guidance.planner import warmup
 from ..vehicle import sixdof as sd
-from ..vehicle.parameters import KinematicParams
 from ..vehicle.reference import (
-    REFERENCE_FIT,
-    REFERENCE_VEHICLE,
-    SixDofParams,
     VehicleFit,
     initial_state,
-    params_array,
-    trim,
 )
+from .glide_control import brake_commands, brake_polar, energy_brake, glide_brake, vehicle_trim
+from .homing_handover import handover_plan, handover_wanted
+from .loop_state import FlightSetup, FlightUpdate, LoopState, Nav, low_pass, lp_gain
 from .reference import ActivePlan, predict_state
 from .results import (
     CALM_WIND_MPS,
@@ -93,7 +85,7 @@ from .results import (
     landing_wind,
     predicted_miss_text,
 )
-from .settings import FOILPATH_PLANNER, GuidanceSettings
+from .settings import GuidanceSettings
 
 __all__ = ["TERRAIN_STRIKE_HEIGHT_M", "Flight", "FlightSetup", "FlightUpdate",
            "GuidanceSettings", "LoopState", "initial_plan", "simulate"]
@@ -111,288 +103,11 @@ _FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
 
 
-HOMING_START_HEIGHT_M = 20.0
-"""The hand-over to the homing approach is checked only above this height above the
-ground, m."""
-
-HOMING_MAX_PREDICTED_MISS_M = 10.0
-"""The hand-over also needs the law's own prediction (``guidance.homing.homing_plan``: the
-law flown in the kinematic model in the current estimate, the turns included) to land
-within this of the target, m: the reach test of Eq. K2 from the state after the turn
-can pass where the law then fails (``make bench-highwind`` drop 5: 9.6 m/s, 346 m from
-the target, predicted 170 m off, flown 123 m off)."""
-
-HOMING_MIN_HEIGHT_M = 15.0
-"""The homing approach is not taken over with less height than this left after the turn
-onto its heading, m (the plan being flown ends the flight)."""
-
-
-def _lp_gain(dt: float, tau_s: float) -> float:
-    """Gain a of the first-order low-pass x += a (w − x) with time constant ``tau_s``
-    sampled every ``dt`` (s): 1 − exp(−dt / tau), 1 (no filtering) for tau ≤ 0."""
-    return 1.0 - math.exp(-dt / tau_s) if tau_s > 0.0 else 1.0
-
-
-def _low_pass(x: list, w, a: float) -> None:
-    """One step of a first-order low-pass of a 2-vector, in place: x += a (w − x), with
-    a = 1 − exp(−Δt / T)."""
-    x[0] += a * (w[0] - x[0])
-    x[1] += a * (w[1] - x[1])
-
-
-@dataclass(frozen=True)
-class FlightSetup:
-    """Everything one closed-loop flight needs, as core objects.
-
-    Attributes
-    ----------
-    name : str
-    seed : int
-        Master seed; the gust and estimator generators are spawned from it.
-    terrain : Heightfield
-        Heights relative to the target's ground level, m.
-    target_ne : tuple
-    state : GuidanceState
-        Hand-off state.
-    mean_wind : SteadyWind, PowerLawProfile, LayeredProfile
-        Mean wind as a function of altitude.
-    gusts : DrydenConfig, PaperGustConfig or None
-    estimator : dict
-        Estimator specification (environment.estimator.make_estimator).
-    kinematics : KinematicParams
-        The planner's model (may differ from the plant on purpose: parameter scatter).
-    planner : PlannerConfig
-        Default: the ``foilpath`` profile's (``sim.settings.FOILPATH_PLANNER`` over the
-        paper's Table 1 values of ``PlannerConfig()``).
-    guidance : GuidanceSettings
-        Default: the ``foilpath`` profile's (the dataclass defaults).
-    vehicle : SixDofParams
-        The plant.
-    fit : VehicleFit
-        Turn model (τ_T, B) for the MPC.
-    dt_s, max_time_s : float
-    history_every : int
-        Record histories every this many steps.
-    target_ground_elevation_m : float
-        The target's ground in the DEM's height datum, m (altitudes here are above it).
-    height_datum : str
-        That datum ("EGM96 geoid" for SRTM/DTED; "target ground" for flat terrain).
-    sensors : SensorConfig
-        Navigation sensors (environment.sensors); disabled by default: the guidance and
-        the MPC read the true state.
-    estimator_warm_start : bool
-        A moving-average estimator has already averaged the wind at the hand-off altitude
-        over its window when terminal guidance takes over (the vehicle was flying before
-        the hand-off): the wind field is run from −``window_s``.  False: the estimator
-        starts at the hand-off with one sample (the initial plan then sees a single noisy
-        sample of a gusty wind).
-    """
-
-    name: str
-    seed: int
-    terrain: Heightfield
-    target_ne: tuple
-    state: GuidanceState
-    mean_wind: object = field(default_factory=lambda: SteadyWind(0.0, 0.0))
-    gusts: object = None
-    estimator: dict = field(default_factory=lambda: {"kind": "true"})
-    kinematics: KinematicParams = REFERENCE_FIT.kinematic
-    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(**FOILPATH_PLANNER))
-    guidance: GuidanceSettings = field(default_factory=GuidanceSettings)
-    vehicle: SixDofParams = REFERENCE_VEHICLE
-    fit: VehicleFit = REFERENCE_FIT
-    dt_s: float = 0.02
-    max_time_s: float = 600.0
-    history_every: int = 5
-    target_ground_elevation_m: float = 0.0
-    height_datum: str = "target ground"
-    sensors: SensorConfig = field(default_factory=SensorConfig)
-    estimator_warm_start: bool = True
-
-
-@functools.lru_cache(maxsize=32)
-def _trim_of(p: SixDofParams):
-    """Trim glide and the kernel parameter array of ``p``, once per distinct vehicle
-    (``SixDofParams`` is frozen: keyed by value, not by ``id()``); shared read-only."""
-    return trim(p), params_array(p)
-
-
-def _trim(p: SixDofParams):
-    """The shared trim result and this run's own copy of the parameter array."""
-    tr, arr = _trim_of(p)
-    return tr, arr.copy()
-
-
-@functools.lru_cache(maxsize=32)
-def brake_polar(p: SixDofParams, n: int = 21) -> tuple:
-    """Steady straight glide of the plant against symmetric brake: (δ_s, V_h m/s, V_z m/s)
-    at ``n`` deflections from 0 to 1 (``vehicle.reference.trim``), once per vehicle."""
-    ds = np.linspace(0.0, 1.0, n)
-    tr = [trim(p, float(d)) for d in ds]
-    vh = np.array([t.horizontal_speed_mps for t in tr])
-    vz = np.array([t.sink_rate_mps for t in tr])
-    for a in (ds, vh, vz):
-        a.setflags(write=False)
-    return ds, vh, vz
-
-
-def glide_brake(dist_m: float, height_m: float, wind_along_mps: float, wind_cross_mps: float,
-                polar: tuple, max_brake: float) -> float:
-    """Symmetric brake whose steady glide covers ``dist_m`` over the ground from
-    ``height_m`` (glide-slope control of the final approach, ``GlideSettings``).
-
-    The ground glide ratio at δ_s is G(δ_s) = (√(V_h² − w_c²) + w_a) / V_z (w_a the wind
-    along the approach, positive behind; w_c across it), decreasing in δ_s on the
-    reference polar; the δ_s with G = dist / height is interpolated, clipped to
-    [0, ``max_brake``]: 0 when even the flattest glide falls short, ``max_brake`` when even
-    the steepest lands long or the target is already behind (dist ≤ 0) and no brake
-    drifts back onto it (G > 0 at full brake; in a headwind stronger than the braked
-    airspeed G < 0 there, and a target behind is reached by backing onto it).
-    """
-    ds, vh, vz = polar
-    g = (np.sqrt(np.maximum(vh * vh - wind_cross_mps * wind_cross_mps, 0.0))
-         + wind_along_mps) / vz
-    if dist_m <= 0.0 and not g[-1] < 0.0:
-        return max_brake  # the target is behind and no brake drifts back onto it
-    if height_m <= 0.1:
-        return 0.0
-    req = dist_m / height_m
-    # g decreases with δ_s: interpolate on the reversed arrays
-    d = float(np.interp(req, g[::-1], ds[::-1]))
-    return min(max(d, 0.0), max_brake)
-
-
-def brake_commands(delta_a: float, delta_s: float) -> tuple[float, float]:
-    """(left, right) brake commands in [0, 1] for the MPC's asymmetric command
-    ``delta_a`` (positive: right brake, a right turn) on top of the symmetric
-    ``delta_s``: each brake is the turn's share plus ``delta_s``, clipped at 1.  With
-    ``delta_s`` ≤ 1 − |δ_a| (``GlideSettings.steering_priority``) the clip never eats the
-    turn: right − left = δ_a exactly."""
-    left = -delta_a if delta_a < 0.0 else 0.0
-    right = delta_a if delta_a > 0.0 else 0.0
-    return min(1.0, left + delta_s), min(1.0, right + delta_s)
-
-
 def _controller(fit: VehicleFit, dt: float, g: GuidanceSettings) -> MPCController:
     """A fresh controller for one run (its own command-hold state); its gains (Eq. 20)
     are computed once per configuration and shared read-only (``control.mpc.mpc_gains``)."""
     return MPCController(MPCConfig(turn_model=TurnModel.from_fit(fit), dt_s=dt,
                                    horizon_s=g.mpc.horizon_s, preturn_s=g.mpc.preturn_s))
-
-
-@dataclass
-class Nav:
-    """What the guidance and the MPC read this step (sensed, or the truth with the
-    sensors off): position (m), height above target ground (m), yaw (rad, unwrapped),
-    yaw rate (rad/s), the ground height under the position (m), ground velocity (m/s)."""
-
-    north_m: float
-    east_m: float
-    altitude_m: float
-    yaw_rad: float
-    yaw_rate_rad_s: float
-    ground_m: float
-    v_ne: tuple | None = None
-    true_v_ne: tuple | None = None
-
-    @property
-    def height_m(self) -> float:
-        """Height above the ground under the vehicle, m."""
-        return self.altitude_m - self.ground_m
-
-
-@dataclass
-class LoopState:
-    """The mutable state of one flight, advanced by :meth:`Flight.step`.
-
-    Attributes
-    ----------
-    t, k : float, int
-        Time from hand-off (s) and step count.
-    x, x_prev : ndarray
-        6DOF state now and one step before (``vehicle.sixdof`` layout).
-    ground_prev : float
-        True terrain height under the previous state, m.
-    brakes : ndarray (2,)
-        Actuator positions (left, right).
-    active, pending : ActivePlan, ActivePlan or None
-        The plan flown, and a plan made that takes over at its ``t0``.
-    bezier_planning_over : bool
-        The Dubins fallback was entered: no Bézier replanning any more (Sec. II.D; with
-        ``dubins_refresh`` the Dubins path is still re-solved).
-    last_replan, last_plan_made, last_retry, last_kept : float
-        Times of the last replan of any kind (periodic attempts that kept the plan
-        included), of the last plan made to be flown, of the last circle retry, and of
-        the last tracking-error replan whose result was not flown (``keep_bezier``), s.
-    planner_timed_out : bool
-        A flown planner call stopped on its wall-clock cap.
-    wind_lp : list
-        Low-passed wind estimate for the crab, m/s.
-    ct_lp : float
-        Low-passed cross-track correction, rad.
-    psi_nav : float
-        Sensed yaw, unwrapped, rad.
-    d_err : float
-        Tracking error of Eq. 13 this step, m.
-    t_flare : float or None
-        When the flare began, s.
-    glide_ds : float
-        Symmetric brake of the glide-slope control this step (0 when off).
-    end : str or None
-        Why the flight ended: "ground contact", "time limit", "error".
-    impact : tuple or None
-        (time s, interpolated state, terrain height m) of ground contact.
-    """
-
-    t: float
-    k: int
-    x: np.ndarray
-    x_prev: np.ndarray
-    active: ActivePlan
-    brakes: np.ndarray = field(default_factory=lambda: np.zeros(2))
-    ground_prev: float = math.nan
-    pending: ActivePlan | None = None
-    bezier_planning_over: bool = False
-    last_replan: float = 0.0
-    last_plan_made: float = 0.0
-    last_retry: float = 0.0
-    last_kept: float = -math.inf
-    planner_timed_out: bool = False
-    wind_lp: list = field(default_factory=lambda: [0.0, 0.0])
-    ct_lp: float = 0.0
-    psi_nav: float = 0.0
-    d_err: float = 0.0
-    t_flare: float | None = None
-    glide_ds: float = 0.0
-    homing: bool = False
-    homing_check: float = -1.0
-    homing_ds: float = 0.0
-    homing_side: int = 1
-    end: str | None = None
-    impact: tuple | None = None
-
-
-@dataclass(frozen=True)
-class FlightUpdate:
-    """What a flight produced since the previous update (:meth:`Flight.updates`).
-
-    Attributes
-    ----------
-    t_s : float
-        Simulation time at the update, s.
-    plans : tuple of PlanRecord
-    events : tuple of Event
-    history : dict of str → ndarray
-        The history samples recorded since the previous update.
-    done : bool
-        The flight has ended (:meth:`Flight.result` is available).
-    """
-
-    t_s: float
-    plans: tuple
-    events: tuple
-    history: dict
-    done: bool
 
 
 class Flight:
@@ -425,7 +140,7 @@ class Flight:
         sens = fs.sensors if fs.sensors is not None else SensorConfig()
         self.nav = (NavSensors(sens, [np.random.default_rng(c) for c in ss.spawn(1)[0].spawn(3)])
                     if sens.enabled else None)
-        tr, self.p_arr = _trim(fs.vehicle)
+        tr, self.p_arr = vehicle_trim(fs.vehicle)
         self.v_air_trim = float(tr.airspeed_mps)  # sets the Dryden time scales
         self.target = np.asarray(fs.target_ne, dtype=float)
         self.hf_args = fs.terrain.kernel_args
@@ -434,8 +149,8 @@ class Flight:
         w0 = self.wind.mean_at(self.h0)
         x = initial_state(fs.vehicle, st0.north_m, st0.east_m, self.h0, st0.heading_rad,
                           (w0[0], w0[1], 0.0), trimmed=tr)
-        self.u = np.zeros(sd.N_INPUTS)
-        self.cmd = np.zeros(2)
+        # every mutable part of the flight; the plan flown is set once the initial plan is
+        self.s = s = LoopState(t=0.0, k=0, x=x, x_prev=x, active=None)
         self.mpc = _controller(fs.fit, self.dt, self.g)
         self.mpc.reset()
         self.events: list[Event] = []
@@ -444,12 +159,10 @@ class Flight:
         self.hist = {k: [] for k in HISTORY_FIELDS
                      + (SENSED_HISTORY_FIELDS if self.nav else ())}
         self.n_max = int(math.ceil(fs.max_time_s / self.dt))
-        self._w = None
         self.polar = brake_polar(fs.vehicle) if self.g.glide.control else None
         self.flat_terrain = not np.any(fs.terrain.heights_m)  # a DEM of zeros (paper-flat)
         # no ground high enough for a strike: the homing law needs no terrain check
         self.low_terrain = terrain_is_low(fs.terrain)
-        self.t_glide = None
 
         g0 = bilinear_height(*self.hf_args, st0.north_m, st0.east_m)
         agl0 = self.h0 - (0.0 if math.isnan(g0) else g0)
@@ -473,24 +186,22 @@ class Flight:
                 self.est.observe(0.0, (sol.v_north_mps, sol.v_east_mps) if sol
                                  else (v0[0], v0[1]),
                                  unwrap_near(sol.yaw_rad, psi_nav) if sol else psi_nav)
-        tf = self.g.replanning.plan_wind_filter_s
-        self.a_plan = _lp_gain(self.dt, tf)
+        self.a_plan = lp_gain(self.dt, self.g.replanning.plan_wind_filter_s)
+        self.a_app = lp_gain(self.dt, self.g.replanning.approach_wind_filter_s)
         w0 = self.est.estimate()
-        self.wind_plan = [w0[0], w0[1]]  # the planner's (low-passed) wind, m/s
-        ta = self.g.replanning.approach_wind_filter_s
-        self.a_app = _lp_gain(self.dt, ta)
-        self.wind_app = [w0[0], w0[1]]  # the final approach's direction (low-passed), m/s
+        s.wind_plan = [w0[0], w0[1]]
+        s.wind_app = [w0[0], w0[1]]
         first = self._solve(0.0, st0, ReplanReason.INITIAL, None)
         self._commit(0.0, first, ReplanReason.INITIAL)
         west = self.est.estimate()
-        self.s = LoopState(t=0.0, k=0, x=x, x_prev=x, active=self._active(first, 0.0),
-                           bezier_planning_over=first.kind == PlanKind.DUBINS,
-                           planner_timed_out=bool(first.timed_out),
-                           wind_lp=[west[0], west[1]], psi_nav=psi_nav)
+        s.active = self._active(first, 0.0)
+        s.bezier_planning_over = first.kind == PlanKind.DUBINS
+        s.planner_timed_out = bool(first.timed_out)
+        s.wind_lp, s.psi_nav = [west[0], west[1]], psi_nav
         if first.kind in (PlanKind.CIRCLE, PlanKind.DUBINS):
             self._event(0.0, EventKind.FALLBACK_ENTRY, first.kind)
-        self.a_lp = _lp_gain(self.dt, self.g.tracking.crab_filter_s)
-        self.a_ct = _lp_gain(self.dt, self.g.tracking.cross_track_filter_s)
+        self.a_lp = lp_gain(self.dt, self.g.tracking.crab_filter_s)
+        self.a_ct = lp_gain(self.dt, self.g.tracking.cross_track_filter_s)
 
     # ----------------------------------------------------------------- logging
     def _event(self, t: float, kind: EventKind, detail: str = "") -> None:
@@ -503,7 +214,7 @@ class Flight:
         """The planning wind: the newest estimate, low-passed when ``plan_wind_filter_s``
         > 0, m/s."""
         if self.g.replanning.plan_wind_filter_s > 0.0:
-            return (self.wind_plan[0], self.wind_plan[1])
+            return (self.s.wind_plan[0], self.s.wind_plan[1])
         west = self.est.estimate()
         return (west[0], west[1])
 
@@ -521,7 +232,7 @@ class Flight:
         else:
             t_call = time.perf_counter()
             kin = fs.kinematics
-            app = (tuple(self.wind_app) if self.a_app < 1.0 else None)
+            app = (tuple(self.s.wind_app) if self.a_app < 1.0 else None)
             reserve = (self.g.glide.reserve_height_m(kin.v_ss_mps, kin.v_z_mps,
                                                      math.hypot(*w_plan))
                        if self.polar is not None else 0.0)
@@ -586,7 +297,8 @@ class Flight:
             xi = s.x_prev + f * (x - s.x_prev)
             s.impact = (s.t - (1.0 - f) * self.dt, xi,
                         gp + f * (ground - gp) if not math.isnan(gp) else ground)
-            s.end = EventKind.GROUND_CONTACT
+            self._finish(EventKind.GROUND_CONTACT, s.impact[0],
+                         f"terrain {s.impact[2]:.1f} m above target ground")
             return None
         return n_, e_, h_, ground
 
@@ -601,10 +313,10 @@ class Flight:
             self.est.update(s.t, (w.w_n, w.w_e), self.dt)
             if self.a_plan < 1.0:
                 west = self.est.estimate()
-                _low_pass(self.wind_plan, west, self.a_plan)
+                low_pass(s.wind_plan, west, self.a_plan)
             if self.a_app < 1.0:
-                _low_pass(self.wind_app, self.est.estimate(), self.a_app)
-        self._w = w
+                low_pass(s.wind_app, self.est.estimate(), self.a_app)
+        s.wind = w
         v_nav = vel = None
         if self.nav is not None or self.est.uses_navigation:
             vel = sd.ned_velocity(x)
@@ -808,7 +520,7 @@ class Flight:
             s.active.corr = s.ct_lp
         if tk.crab_compensation:
             west = self.est.estimate()
-            _low_pass(s.wind_lp, west, self.a_lp)
+            low_pass(s.wind_lp, west, self.a_lp)
             s.active.wind_now = (s.wind_lp[0], s.wind_lp[1])
             # facing into the (crab-filtered) estimate near the ground: on a Bézier final
             # approach in a light wind, or on the Dubins path within a cap
@@ -836,7 +548,7 @@ class Flight:
         """Stage 5: MPC → δ_a, the flare, actuators; the plant's inputs.  Returns δ_a."""
         s, fl = self.s, self.g.flare
         da = self.mpc.command(s.t, nav.yaw_rad, nav.yaw_rate_rad_s, s.active)
-        cmd = self.cmd
+        cmd = s.cmd
         ds = 0.0
         if self.polar is not None:
             ds = s.homing_ds if s.homing else self._glide(nav)
@@ -852,7 +564,7 @@ class Flight:
             cmd[0] = min(1.0, cmd[0] + fl.brake)
             cmd[1] = min(1.0, cmd[1] + fl.brake)
         s.brakes = sd.actuator_step(s.brakes, cmd, self.dt, sd.ACTUATOR_RATE_MAX)
-        u, w = self.u, self._w
+        u, w = s.u, s.wind
         u[sd.U_DS] = 0.5 * (s.brakes[0] + s.brakes[1])
         u[sd.U_DA] = s.brakes[1] - s.brakes[0]
         u[sd.U_WN] = w.w_n
@@ -870,15 +582,15 @@ class Flight:
             if gl.energy_gain_per_m <= 0.0:
                 return 0.0
             dz = a.height_above_nearest(s.t, nav.north_m, nav.east_m, nav.altitude_m)
-            return min(max(gl.energy_gain_per_m * (dz - gl.energy_deadband_m), 0.0),
-                       gl.energy_max_brake)
+            return energy_brake(dz, gl.energy_gain_per_m, gl.energy_deadband_m,
+                                gl.energy_max_brake)
         u = a.final_dir
         dist = ((self.target[0] - nav.north_m) * u[0] + (self.target[1] - nav.east_m) * u[1])
         w = self.est.estimate()
         ds = glide_brake(dist, nav.altitude_m, w[0] * u[0] + w[1] * u[1],
                          -w[0] * u[1] + w[1] * u[0], self.polar, self.g.glide.max_brake)
-        if self.t_glide is None:
-            self.t_glide = s.t
+        if s.t_glide is None:
+            s.t_glide = s.t
             self._event(s.t, EventKind.GLIDE_CONTROL, f"final approach: {dist:.1f} m to go "
                         f"from {nav.altitude_m:.1f} m (sensed), both brakes +{ds:.2f}")
         return ds
@@ -893,33 +605,15 @@ class Flight:
             return
         s.homing_check = s.t
         w = self._homing_wind()
-        wm = math.hypot(w[0], w[1])
-        if (wm < gl.homing_wind_ratio * self.fs.kinematics.v_ss_mps
-                or nav.height_m < HOMING_START_HEIGHT_M
-                or 0.0 < gl.homing_max_height_m < nav.height_m):
+        kin = self.fs.kinematics
+        if not handover_wanted(w, nav.height_m, gl, kin.v_ss_mps):
             return
         cmd = self._homing(nav)
-        kin = self.fs.kinematics
-        end = turn_onto(nav.north_m, nav.east_m, nav.altitude_m, nav.yaw_rad,
-                        cmd.heading_rad, w, kin.v_ss_mps, kin.v_z_mps, kin.k_yr_m_per_rad,
-                        kin.yaw_rate_max_rad_s)
-        if end.altitude_m - (nav.altitude_m - nav.height_m) < HOMING_MIN_HEIGHT_M:
+        p = handover_plan(nav, cmd.heading_rad, self.target, w, self.polar, gl, kin,
+                          self.fs.terrain, self.fs.planner.clearance_buffer_m,
+                          self.flat_terrain)
+        if p is None:
             return
-        if not homing_reachable((self.target[0] - end.north_m, self.target[1] - end.east_m),
-                                end.altitude_m, w, self.polar, gl.max_brake,
-                                gl.homing_margin, gl.homing_back):
-            return
-        t_call = time.perf_counter()
-        args = ((nav.north_m, nav.east_m), nav.altitude_m, nav.yaw_rad, self.target,
-                (w[0], w[1]), self.polar, gl.max_brake, kin)
-        flat = homing_plan(*args)
-        if flat.predicted_miss_m > HOMING_MAX_PREDICTED_MISS_M:
-            return  # the law, flown in the model in this wind, would not land on the target
-        if not homing_clear(flat, self.fs.terrain, self.fs.planner.clearance_buffer_m):
-            return  # the law's glide would meet the terrain first: the plans go on
-        # over a flat DEM the rollout over the terrain is the flat one: not flown twice
-        p = (dataclasses.replace(flat, solve_time_s=time.perf_counter() - t_call)
-             if self.flat_terrain else homing_plan(*args, self.fs.terrain, t_start=t_call))
         self.solve_times.append(p.solve_time_s)
         s.homing = True
         s.bezier_planning_over = True
@@ -951,7 +645,7 @@ class Flight:
 
     def record(self, truth: tuple, nav: Nav, da: float) -> None:
         """Stage 6: history samples every ``history_every`` steps."""
-        s, x, w = self.s, self.s.x, self._w
+        s, x, w = self.s, self.s.x, self.s.wind
         if s.k % self.fs.history_every:
             return
         hist = self.hist
@@ -982,12 +676,20 @@ class Flight:
         s = self.s
         s.x_prev = s.x
         s.ground_prev = truth[3]
-        s.x = sd.step(s.x, self.u, self.dt, self.p_arr)
+        s.x = sd.step(s.x, s.u, self.dt, self.p_arr)
         s.t += self.dt
         s.k += 1
         if not np.isfinite(s.x[0]):
-            self._event(s.t, EventKind.ERROR, "plant state became non-finite")
-            s.end = EventKind.ERROR
+            self._finish(EventKind.ERROR, s.t, "plant state became non-finite")
+
+    def _finish(self, end: str, t_end: float, detail: str) -> None:
+        """The flight ends at ``t_end`` (s) for the reason ``end``: its terminal event, and
+        a plan made to take over after ``t_end`` (the replanning lead) was never flown:
+        its record's ``active_from_s`` becomes NaN."""
+        self.s.end = end
+        self._event(t_end, end, detail)
+        self.records = [dataclasses.replace(r, active_from_s=math.nan)
+                        if r.active_from_s > t_end + 1e-9 else r for r in self.records]
 
     # ----------------------------------------------------------------- driving
     @property
@@ -1001,7 +703,8 @@ class Flight:
         if s.end is not None:
             return False
         if s.k >= self.n_max:
-            s.end = EventKind.TIME_LIMIT
+            self._finish(EventKind.TIME_LIMIT, s.t, f"no ground contact within "
+                         f"{self.fs.max_time_s:.0f} s; no impact point and no miss")
             return False
         truth = self.contact()
         if truth is None:
@@ -1032,7 +735,7 @@ class Flight:
                 if not self.step():
                     break
             if self.done:
-                self.result()  # closes the event log (terminal events)
+                self.result()  # the result (and its wall time) as the flight ends
             n_hist = len(self.hist["t_s"])
             yield FlightUpdate(
                 t_s=self.s.t, plans=tuple(self.records[i_plan:]),
@@ -1055,17 +758,12 @@ class Flight:
         timed_out = s.end == EventKind.TIME_LIMIT
         if s.impact is None:
             # no ground contact: no impact point, no miss, no landing heading
-            if timed_out:
-                self._event(s.t, EventKind.TIME_LIMIT, f"no ground contact within "
-                            f"{fs.max_time_s:.0f} s; no impact point and no miss")
             t_imp, n_i, e_i, g_imp = s.t, math.nan, math.nan, math.nan
             miss = rel = math.nan
             w_land = (math.nan, math.nan)
             v_td = (math.nan, math.nan, math.nan)
         else:
             t_imp, xi, g_imp = s.impact
-            self._event(t_imp, EventKind.GROUND_CONTACT,
-                        f"terrain {g_imp:.1f} m above target ground")
             n_i, e_i = float(xi[sd.X_N]), float(xi[sd.X_E])
             miss = math.hypot(n_i - target[0], e_i - target[1])
             # judged against the wind met near the ground: the mean true wind over the last
@@ -1076,15 +774,13 @@ class Flight:
                                   (self.w_first.w_n, self.w_first.w_e))
             rel = landing_heading_rel_wind_deg(float(xi[sd.X_PSI]), w_land)
             v_td = tuple(float(v) for v in sd.ned_velocity(xi))
-        records = [dataclasses.replace(r, active_from_s=math.nan)
-                   if r.active_from_s > t_imp + 1e-9 else r for r in self.records]
         self._result = SimulationResult(
             scenario_name=fs.name, seed=fs.seed, guidance=g.method, profile=g.profile,
             impact_north_m=n_i, impact_east_m=e_i, miss_distance_m=miss,
             landing_heading_rel_wind_deg=rel,
             landed_into_wind=bool(abs(rel) <= INTO_WIND_TOLERANCE_DEG),
             terrain_strike=bool(g_imp > TERRAIN_STRIKE_HEIGHT_M), flight_time_s=t_imp,
-            plans=tuple(records), events=tuple(self.events),
+            plans=tuple(self.records), events=tuple(self.events),
             histories={k_: np.asarray(v) for k_, v in self.hist.items()},
             planner_solve_times_s=tuple(self.solve_times),
             wall_time_s=time.perf_counter() - self.wall0,
