@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.cache/numba
 export MPLBACKEND ?= Agg
 
-.PHONY: run test test-simd lint bench bench-plan bench-terrain bench-sim bench-campaign bench-api bench-highwind bench-reach bench-sensing bench-strikes clean terrain-data
+.PHONY: run test test-simd lint bench bench-plan bench-terrain bench-sim bench-campaign bench-api bench-highwind bench-reach bench-sensing bench-strikes records clean terrain-data
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -45,34 +45,17 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
 
-bench-plan: $(STAMP)
-	$(BIN)/python benchmarks/bench_plan.py
+# `make bench-NAME` runs benchmarks/bench_NAME.py (bench-highwind: bench_high_wind.py) and
+# prints its figures; docs/benchmarks.md has the measured ones.
+BENCHES := plan terrain sim campaign highwind sensing api reach strikes
+BENCH_FILE_highwind := high_wind
+$(addprefix bench-,$(BENCHES)): bench-%: $(STAMP)
+	$(BIN)/python benchmarks/bench_$(or $(BENCH_FILE_$*),$*).py
 
-bench-terrain: $(STAMP)
-	$(BIN)/python benchmarks/bench_terrain.py
+records: $(STAMP)
+	$(BIN)/python benchmarks/records.py $(ARGS)
 
-bench-sim: $(STAMP)
-	$(BIN)/python benchmarks/bench_sim.py
-
-bench-campaign: $(STAMP)
-	$(BIN)/python benchmarks/bench_campaign.py
-
-bench-api: $(STAMP)
-	$(BIN)/python benchmarks/bench_api.py
-
-bench-highwind: $(STAMP)
-	$(BIN)/python benchmarks/bench_high_wind.py
-
-bench-reach: $(STAMP)
-	$(BIN)/python benchmarks/bench_reach.py
-
-bench-sensing: $(STAMP)
-	$(BIN)/python benchmarks/bench_sensing.py
-
-bench-strikes: $(STAMP)
-	$(BIN)/python benchmarks/bench_strikes.py
-
-bench: bench-plan bench-terrain bench-sim bench-campaign bench-highwind bench-sensing bench-api bench-reach bench-strikes
+bench: $(addprefix bench-,$(BENCHES))
 
 terrain-data: $(STAMP)
 	$(BIN)/python terrain/make_builtin_terrains.py

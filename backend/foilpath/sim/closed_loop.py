@@ -821,14 +821,7 @@ def initial_plan(setup) -> Plan:
     the scenario's nominal wind without the reserve (what the paper's planner alone would
     draw) is :func:`foilpath.guidance.planner.plan` on ``setup.wind_ne``.
 
-    Parameters
-    ----------
-    setup : FlightSetup
-        Or any object with a ``flight`` attribute holding one (``scenario.ScenarioSetup``).
-
-    Returns
-    -------
-    Plan
-        Bit for bit the first record of ``simulate(setup).plans``.
+    ``setup`` is what :func:`simulate` takes; the returned :class:`Plan` is bit for bit
+    the first record of ``simulate(setup).plans``.
     """
     return Flight(setup).records[0].plan

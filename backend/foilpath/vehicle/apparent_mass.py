@@ -133,11 +133,7 @@ class ApparentMass:
 def surge_mass(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
     """Apparent mass A along the chord, kg: A = 0.666 ρ (1 + 8/3 a*²) t² b.
 
-    Parameters
-    ----------
-    g : CanopyGeometry
-    rho : float
-        Air density, kg/m³.
+    ``g``: the canopy; ``rho``: air density, kg/m³.
     """
     a_s = g.relative_arc
     return 0.666 * rho * (1.0 + 8.0 / 3.0 * a_s**2) * g.thickness_m**2 * g.span_m
@@ -146,11 +142,7 @@ def surge_mass(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
 def sway_mass(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
     """Apparent mass B sideways, kg: B = 0.267 ρ (1 + 2 a*²/t*² AR² (1 − t*²)) t² c.
 
-    Parameters
-    ----------
-    g : CanopyGeometry
-    rho : float
-        Air density, kg/m³.
+    ``g``: the canopy; ``rho``: air density, kg/m³.
     """
     a_s, t_s, ar = g.relative_arc, g.relative_thickness, g.aspect_ratio
     return (0.267 * rho * (1.0 + 2.0 * a_s**2 / t_s**2 * ar**2 * (1.0 - t_s**2))
@@ -160,11 +152,7 @@ def sway_mass(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
 def heave_mass(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
     """Apparent mass C normal to the canopy, kg: C = 0.785 ρ √(1 + 2a*²(1 − t*²)) AR/(1+AR) c² b.
 
-    Parameters
-    ----------
-    g : CanopyGeometry
-    rho : float
-        Air density, kg/m³.
+    ``g``: the canopy; ``rho``: air density, kg/m³.
     """
     a_s, t_s, ar = g.relative_arc, g.relative_thickness, g.aspect_ratio
     return (0.785 * rho * math.sqrt(1.0 + 2.0 * a_s**2 * (1.0 - t_s**2)) * ar / (1.0 + ar)
@@ -174,11 +162,7 @@ def heave_mass(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
 def roll_inertia(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
     """Apparent roll inertia I_A, kg·m²: I_A = 0.055 ρ AR/(1 + AR) c² b³.
 
-    Parameters
-    ----------
-    g : CanopyGeometry
-    rho : float
-        Air density, kg/m³.
+    ``g``: the canopy; ``rho``: air density, kg/m³.
     """
     ar = g.aspect_ratio
     return 0.055 * rho * ar / (1.0 + ar) * g.chord_m**2 * g.span_m**3
@@ -187,11 +171,7 @@ def roll_inertia(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
 def pitch_inertia(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
     """Apparent pitch inertia I_B, kg·m²: I_B = 0.0308 ρ AR/(1+AR) (1 + π/6 (1+AR) AR a*² t*²) c⁴ b.
 
-    Parameters
-    ----------
-    g : CanopyGeometry
-    rho : float
-        Air density, kg/m³.
+    ``g``: the canopy; ``rho``: air density, kg/m³.
     """
     a_s, t_s, ar = g.relative_arc, g.relative_thickness, g.aspect_ratio
     return (0.0308 * rho * ar / (1.0 + ar)
@@ -202,11 +182,7 @@ def pitch_inertia(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
 def yaw_inertia(g: CanopyGeometry, rho: float = RHO_SEA_LEVEL) -> float:
     """Apparent yaw inertia I_C, kg·m²: I_C = 0.0555 ρ (1 + 8 a*²) t² b³.
 
-    Parameters
-    ----------
-    g : CanopyGeometry
-    rho : float
-        Air density, kg/m³.
+    ``g``: the canopy; ``rho``: air density, kg/m³.
     """
     a_s = g.relative_arc
     return 0.0555 * rho * (1.0 + 8.0 * a_s**2) * g.thickness_m**2 * g.span_m**3
