@@ -33,7 +33,8 @@ NPY_BASELINE_ONLY := X86_V3 X86_V4 AVX512_ICL AVX512_SPR
 KERNEL_TESTS := tests/sim/test_reference_kernels.py tests/test_terrain.py \
 	tests/guidance/test_native.py tests/guidance/test_turn_polar.py tests/test_mpc.py \
 	tests/test_dryden.py tests/test_sixdof.py tests/test_dubins.py tests/test_fallback.py \
-	tests/sim/test_closed_loop.py tests/guidance/test_planner.py tests/test_wind.py
+	tests/sim/test_closed_loop.py tests/sim/test_flight_stepper.py tests/guidance/test_planner.py \
+	tests/test_wind.py
 test-simd: $(STAMP)
 	@NPY_DISABLE_CPU_FEATURES="$(NPY_BASELINE_ONLY)" $(BIN)/python -c \
 	  "from numpy._core._multiarray_umath import __cpu_dispatch__ as d, __cpu_features__ as f; \

@@ -20,7 +20,9 @@ def test_readme_lists_every_service_setting():
 
 
 def test_readme_names_every_benchmark_target():
-    targets = re.findall(r"^(bench-[a-z-]+):", (REPO / "Makefile").read_text(), re.M)
+    make = (REPO / "Makefile").read_text()
+    names = re.search(r"^BENCHES := (.+)$", make, re.M)
+    targets = [f"bench-{n}" for n in names.group(1).split()] if names else []
     assert targets, "no bench targets found in the Makefile"
     missing = [t for t in targets if f"make {t}" not in README]
     assert not missing, f"README.md does not mention {missing}"

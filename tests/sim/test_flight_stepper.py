@@ -121,4 +121,7 @@ def test_periodic_refreshes_replace_a_bezier_plan_only_by_a_bezier_or_drift_plan
                 assert rec.plan.kind in ("bezier", "drift") or (
                     periodic_fallback and rec.plan.kind == "dubins"
                     and rec.plan.altitude_margin_m < 0.0)
-    assert n_periodic >= 10
+    # the count only shows the case occurs (measured 10 and 12 on an AVX2 machine, 9 with
+    # numpy's transcendental functions an ulp off, tests/ulp_audit.py: flights differ
+    # across CPUs, docs/develop.md "Across machines"); the property is the loop's assert
+    assert n_periodic >= 6
