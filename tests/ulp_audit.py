@@ -9,6 +9,12 @@ towards +inf, on any machine, so a test that compares numpy's values with a comp
 kernel's bit for bit fails here as it would on such a CPU.  Tests that compare the same
 code twice (determinism, executors) are not affected: both sides move alike.
 
+Only the pytest process is patched: worker processes (campaign pools, the service's pool)
+run numpy as it is, so tests that compare a serial run with a pool's are left out of the
+set it runs (they compare the same code on one machine and stay exact in ``make test``).
+Run over the whole suite on 24 Dec 2026, it found the desired-yaw kernel test (now
+bounded) and one count threshold that sat on its measured value (test_flight_stepper).
+
 The kernels must already be compiled and cached (``make test`` first): numba compiling a
 kernel while ``np.sin`` is wrapped cannot type the wrapper and says so in an error.
 
