@@ -76,10 +76,10 @@ from ..vehicle.parameters import KinematicParams
 from .fallback import (
     DEFAULT_STEP_M,
     DUBINS_RADIUS_FACTOR,
-    _as_point,
-    _dubins_track,
-    _fallback_plan,
-    _truncate_at_contact,
+    as_point,
+    dubins_track,
+    fallback_plan,
+    truncate_at_contact,
 )
 from .plan import GuidanceState, Plan, PlanKind, PlannerConfig
 
@@ -355,8 +355,8 @@ def drift_plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams
     del config  # the signature matches the other planners'
     if not radius_factor >= 1.0:
         raise ValueError(f"radius_factor must be >= 1, got {radius_factor!r}")
-    target = _as_point(target_ne, "target_ne")
-    wind = _as_point(wind_ne, "wind_ne")
+    target = as_point(target_ne, "target_ne")
+    wind = as_point(wind_ne, "wind_ne")
     if not math.hypot(*wind) > 1e-6:
         raise ValueError("wind_ne must be non-zero for the high-wind approach")
     p0 = state.position
@@ -369,8 +369,8 @@ def drift_plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams
     path = sol.exact(word)
     if held is not None:
         path, T = held, sol.z0 / sol.vz
-    t, n, e, z, psi = _dubins_track(path, sol.z0, wind, params, step_m, terrain)
-    t, n, e, z, psi, contact = _truncate_at_contact(t, n, e, z, psi, terrain)
+    t, n, e, z, psi = dubins_track(path, sol.z0, wind, params, step_m, terrain)
+    t, n, e, z, psi, contact = truncate_at_contact(t, n, e, z, psi, terrain)
     miss = math.hypot(n[-1] - target[0], e[-1] - target[1])
     fap = target - (wind + sol.v * sol.u_f) * tau
     w = math.hypot(*wind)
@@ -381,7 +381,7 @@ def drift_plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams
     else:
         reason = (f"high wind {w:.2f} m/s > V_ss: target out of reach of a drift approach; "
                   f"landing as near as possible ({path.word}, final leg {tau:.1f} s)")
-    plan = _fallback_plan(
+    plan = fallback_plan(
         PlanKind.DRIFT, target, (t, n, e, z, psi), miss, terrain, math.nan, wind, True, reason,
         t_start,
         extras={"final_leg_s": float(tau), "time_to_go_s": float(T),

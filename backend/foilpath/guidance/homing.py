@@ -67,11 +67,11 @@ from ..vehicle.parameters import KinematicParams
 from .fallback import (
     TERRAIN_STRIKE_HEIGHT_M,
     TERRAIN_ZONE_HALF_LENGTH_M,
-    _fallback_plan,
-    _terrain_heights,
-    _truncate_at_contact,
-    _turn_position,
-    _zone_heights,
+    fallback_plan,
+    terrain_heights,
+    truncate_at_contact,
+    turn_position,
+    zone_heights,
 )
 from .plan import Plan, PlanKind
 
@@ -160,11 +160,11 @@ def glide_landing_height(terrain: Heightfield, north_m: float, east_m: float,
     t_end = max(altitude_m - floor, 0.0) / max(sink, 1e-3)
     k = max(int(math.ceil(g * t_end / _GLIDE_STEP_M)), 1)
     t = np.linspace(0.0, t_end, k + 1)
-    _, n, e, _, _, _ = _truncate_at_contact(t, north_m + gn * t, east_m + ge * t,
+    _, n, e, _, _, _ = truncate_at_contact(t, north_m + gn * t, east_m + ge * t,
                                             altitude_m - sink * t,
                                             np.full(t.shape, heading_rad), terrain)
     un, ue = (gn, ge) if g > 1e-6 else (math.cos(heading_rad), math.sin(heading_rad))
-    return float(_zone_heights(terrain, n[-1:], e[-1:], np.array([un]), np.array([ue]),
+    return float(zone_heights(terrain, n[-1:], e[-1:], np.array([un]), np.array([ue]),
                                TERRAIN_ZONE_HALF_LENGTH_M)[0])
 
 
@@ -276,7 +276,7 @@ def turn_onto(north_m: float, east_m: float, altitude_m: float, yaw_rad: float,
     dpsi = float(wrap_angle(heading_rad - yaw_rad))
     w = yaw_rate_max_rad_s
     tt = abs(dpsi) / w
-    n, e = _turn_position((north_m, east_m), yaw_rad, 1 if dpsi >= 0.0 else -1, tt, wind_ne,
+    n, e = turn_position((north_m, east_m), yaw_rad, 1 if dpsi >= 0.0 else -1, tt, wind_ne,
                           v_ss_mps, w)
     return TurnOnto(float(n), float(e), altitude_m - tt * (v_z_mps + k_yr_m_per_rad * w),
                     dpsi, tt)
@@ -342,7 +342,7 @@ def homing_plan(position_ne, altitude_m: float, yaw_rad: float, target_ne, wind_
     first = None
     while t < max_time_s:
         g = (0.0 if terrain is None
-             else _terrain_heights(terrain, np.array([n]), np.array([e]))[0])
+             else terrain_heights(terrain, np.array([n]), np.array([e]))[0])
         if z - g <= 0.0:
             break
         ok = (None if low else functools.partial(glide_landing_height, terrain, n, e, z,
@@ -359,10 +359,10 @@ def homing_plan(position_ne, altitude_m: float, yaw_rad: float, target_ne, wind_
         t += dt_s
         out.append((t, n, e, z, psi))
     tt, nn, ee, zz, pp = (np.array(c) for c in zip(*out))
-    tt, nn, ee, zz, pp, _ = _truncate_at_contact(tt, nn, ee, zz, pp, terrain)
+    tt, nn, ee, zz, pp, _ = truncate_at_contact(tt, nn, ee, zz, pp, terrain)
     miss = math.hypot(nn[-1] - tn, ee[-1] - te)
     w = (float(wind_ne[0]), float(wind_ne[1]))
-    return _fallback_plan(PlanKind.HOMING, np.array([tn, te]), (tt, nn, ee, zz, pp), miss,
+    return fallback_plan(PlanKind.HOMING, np.array([tn, te]), (tt, nn, ee, zz, pp), miss,
                           terrain, math.nan, w, False,
                           f"homing approach in a {math.hypot(*w):.2f} m/s wind "
                           f"(the law starts '{first or 'short'}')", t0, {})
@@ -378,5 +378,5 @@ def homing_clear(plan: Plan, terrain: Heightfield | None, buffer_m: float) -> bo
     if terrain is None or len(p.t_s) < 2:
         return True
     n, e, z = p.north_m[:-1], p.east_m[:-1], p.altitude_m[:-1]
-    clr = z - _terrain_heights(terrain, n, e)
+    clr = z - terrain_heights(terrain, n, e)
     return bool(np.all(clr >= np.minimum(buffer_m, 0.5 * np.maximum(z, 0.0))))
