@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from typing import NamedTuple
 
 import nlopt
 import numpy as np
@@ -29,7 +30,7 @@ from ..vehicle.parameters import KinematicParams
 from . import cost as K
 from . import native
 from .fallback import altitude_margin, circle_fallback, dubins_fallback, into_wind_fallback
-from .fap_reach import REACH_SLACK_M, fap_reach
+from .fap_reach import REACH_SLACK_M, FapReach, fap_reach
 from .high_wind import continuation_hint, drift_plan
 from .plan import FAP_MIN_M, Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
 
@@ -574,30 +575,85 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         p = drift_plan(state, prob.target, wind_ne, params, cfg, terrain,
                        hint=continuation_hint(previous, state))
         return dataclasses.replace(p, solve_time_s=time.perf_counter() - t_start)
-    # Eq. 12 is needed only once the first tiers have failed (it sizes the later guesses
-    # and picks the fallback); a plan accepted before that reports it as NaN
-    margin_box: list[float] = []
+    checks = _MarginChecks(state, prob)
+    run = _TierRun(record={} if cfg.downwind_excursion_gain > 0.0 and not quick else None)
+    accepted = run.fly(prob, _tier_sequence(prob, previous, quick, checks), deadline,
+                       use_native, _replay)
+    if accepted is not None:
+        return run.finish(accepted, t_start, altitude_margin_m=checks.margin_if_known(),
+                          timed_out=run.timed_out)
+    if quick:
+        return None
+    if cfg.downwind_excursion_gain > 0.0:
+        # no Bézier plan within the downwind bound: the planner again without it (its
+        # plan, or the fallback it finds, is the call's answer; its evaluations count too)
+        left = max(deadline - time.perf_counter(), 0.05)
+        free = plan(state, target_ne, wind_ne, params,
+                    dataclasses.replace(cfg, downwind_excursion_gain=0.0, total_time_cap_s=left),
+                    terrain, previous=previous, use_native=use_native,
+                    approach_wind_ne=approach_wind_ne, _replay=run.record)
+        return dataclasses.replace(
+            free, attempts=tuple(run.attempts) + free.attempts,
+            evaluations=run.evaluations() + free.evaluations,
+            timed_out=run.timed_out or free.timed_out,
+            solve_time_s=time.perf_counter() - t_start,
+            reason=f"{free.reason}; none within the downwind bound")
+    fb, why = _fallback(state, prob, wind_ne, terrain, checks)
+    return run.finish(fb, t_start, altitude_margin_m=checks.margin(),
+                      timed_out=run.timed_out or fb.timed_out, reason=why)
 
-    def margin_now() -> float:
-        if not margin_box:
-            margin_box.append(altitude_margin(state, prob.target, prob.wind, params))
-        return margin_box[0]
 
-    reach_box: list = []
+class _MarginChecks:
+    """Eq. 12 and the FAP-aware bound of one planner call, each computed once, when first
+    asked: they are needed only once the first tiers have failed (the margin sizes the
+    later guesses and picks the fallback); a plan accepted before that reports the
+    margin as NaN."""
 
-    def no_fap_route() -> bool:
-        # reach_rule "fap": a positive Eq. 12 margin, but the bound of fap_reach proves
-        # that no plan reaches the FAP and flies the final approach (issue 13 §3)
-        if cfg.reach_rule != "fap" or margin_now() < 0.0:
+    def __init__(self, state: GuidanceState, prob: PlanningProblem):
+        self.state = state
+        self.prob = prob
+        self._margin: float | None = None
+        self._reach: FapReach | None = None
+
+    def margin(self) -> float:
+        """z_mar of Eq. 12 in the planning wind, m (:func:`.fallback.altitude_margin`)."""
+        if self._margin is None:
+            self._margin = altitude_margin(self.state, self.prob.target, self.prob.wind,
+                                           self.prob.params)
+        return self._margin
+
+    def margin_if_known(self) -> float:
+        """The margin if it has been asked for already, else NaN."""
+        return math.nan if self._margin is None else self._margin
+
+    def reach(self) -> FapReach:
+        """The FAP-aware bound of :func:`.fap_reach.fap_reach` (Eq. R1)."""
+        if self._reach is None:
+            prob, cfg = self.prob, self.prob.config
+            self._reach = fap_reach(
+                self.state, prob.fap, prob.final_heading_rad, prob.fap_distance_m,
+                prob.final_speed_mps, prob.wind, prob.params,
+                slack_m=cfg.z_r_m + REACH_SLACK_M)
+        return self._reach
+
+    def no_fap_route(self) -> bool:
+        """reach_rule "fap": a positive Eq. 12 margin, but the bound of fap_reach proves
+        that no plan reaches the FAP and flies the final approach (issue 13 §3)."""
+        if self.prob.config.reach_rule != "fap" or self.margin() < 0.0:
             return False
-        if not reach_box:
-            reach_box.append(fap_reach(
-                state, prob.fap, prob.final_heading_rad, prob.fap_distance_m,
-                prob.final_speed_mps, prob.wind, params, slack_m=cfg.z_r_m + REACH_SLACK_M))
-        return not reach_box[0].reachable
+        return not self.reach().reachable
 
-    attempts: list[Attempt] = []
-    timed_out = False
+
+def _tier_sequence(prob: PlanningProblem, previous: Plan | None, quick: bool,
+                   checks: _MarginChecks):
+    """The guesses ``(tier, N_C, x0)`` in the order they are tried (Sec. II.F, Fig. 8).
+
+    The warm start and the first single curve; then, knowing the margin, the rest: none
+    when no path via the FAP is left (the best-effort approach, budget unspent), the
+    other single curves, and with a positive margin the multi-curve tiers and the
+    drop-zone guesses.  ``quick``: only the warm start, else the first single curve.
+    """
+    cfg = prob.config
     tiers: list[tuple[str, int, np.ndarray]] = []
     warm = warm_start_guess(previous, prob)
     if warm is not None and warm[0] <= cfg.max_curves:
@@ -608,72 +664,97 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     if quick:
         tiers = tiers[:1] if warm is not None else singles[:1]
         singles, multi = [], []
-
-    def tier_sequence():
-        # warm start and the first single curve; then, knowing the margin, the rest
-        yield from tiers
-        yield from singles[:1]
-        if quick:
-            return
-        margin = margin_now()
-        if no_fap_route():
-            return  # no path via the FAP: the best-effort approach, budget unspent
-        yield from singles[1:]
-        if margin < 0.0:
-            # even the direct turn-and-glide cannot reach the target: longer multi-curve
-            # paths cannot either, so the multi-curve tiers are skipped
-            return
-        yield from multi  # the paper's tiers end here (Sec. II.F, Fig. 8) ...
-        if cfg.drop_zone_guesses:
-            yield from energy_guesses(prob, margin)  # ... extra guesses before the fallback
-
-    record = {} if cfg.downwind_excursion_gain > 0.0 and not quick else None
-    for tier, nc, x0 in tier_sequence():
-        time_left = deadline - time.perf_counter()
-        if time_left <= 0.0:
-            timed_out = True
-            break
-        budget = cfg.max_total_evals - sum(a.evaluations for a in attempts)
-        if budget < 10:
-            break
-        cap = min(cfg.max_evals, budget)
-        key = ((tier, nc, np.asarray(x0, dtype=float).tobytes())
-               if record is not None or _replay else None)
-        seen = _replay.get(key) if _replay else None
-        if seen is not None and (seen[1] == cap or (
-                seen[1] < cap and seen[2] != nlopt.MAXEVAL_REACHED)):
-            attempts.append(dataclasses.replace(seen[0], solve_time_s=0.0))
-            continue  # the first pass's rejection, retraced point for point (Notes)
-        att, ev, x = _attempt(prob, tier, nc, x0, time_left, cap, use_native)
-        attempts.append(att)
-        if record is not None and not att.accepted and not att.timed_out and not ev.bound_hit:
-            record[key] = (att, ev.cap, ev.stop_code)
-        timed_out = timed_out or att.timed_out
-        if att.accepted:
-            result = _bezier_plan(prob, ev, x)
-            return dataclasses.replace(
-                result, attempts=tuple(attempts),
-                evaluations=sum(a.evaluations for a in attempts),
-                altitude_margin_m=margin_box[0] if margin_box else math.nan,
-                timed_out=timed_out, solve_time_s=time.perf_counter() - t_start,
-                reason=f"converged ({tier})")
+    yield from tiers
+    yield from singles[:1]
     if quick:
+        return
+    margin = checks.margin()
+    if checks.no_fap_route():
+        return  # no path via the FAP: the best-effort approach, budget unspent
+    yield from singles[1:]
+    if margin < 0.0:
+        # even the direct turn-and-glide cannot reach the target: longer multi-curve
+        # paths cannot either, so the multi-curve tiers are skipped
+        return
+    yield from multi  # the paper's tiers end here (Sec. II.F, Fig. 8) ...
+    if cfg.drop_zone_guesses:
+        yield from energy_guesses(prob, margin)  # ... extra guesses before the fallback
+
+
+class _Rejection(NamedTuple):
+    """A first-pass attempt the downwind bound never touched (:func:`plan`, Notes)."""
+
+    attempt: Attempt
+    cap: int  # its evaluation cap
+    stop_code: int  # NLopt's result code
+
+
+@dataclasses.dataclass
+class _TierRun:
+    """The attempts of one pass over the tiers.
+
+    ``record`` (None: not kept) collects the rejections that a second pass without the
+    downwind bound would retrace point for point (:func:`plan`, Notes)."""
+
+    record: dict | None
+    attempts: list[Attempt] = dataclasses.field(default_factory=list)
+    timed_out: bool = False
+
+    def evaluations(self) -> int:
+        """Optimiser evaluations of the attempts so far."""
+        return sum(a.evaluations for a in self.attempts)
+
+    def fly(self, prob: PlanningProblem, sequence, deadline: float,
+            use_native: bool | None, replay: dict | None) -> Plan | None:
+        """Run the attempts of ``sequence`` until one is accepted (its Bézier plan is
+        returned), the evaluation budget or the time is spent, or the guesses run out
+        (None).  An attempt found in ``replay`` is not run again: its record is reused."""
+        cfg = prob.config
+        for tier, nc, x0 in sequence:
+            time_left = deadline - time.perf_counter()
+            if time_left <= 0.0:
+                self.timed_out = True
+                return None
+            budget = cfg.max_total_evals - self.evaluations()
+            if budget < 10:
+                return None
+            cap = min(cfg.max_evals, budget)
+            key = ((tier, nc, np.asarray(x0, dtype=float).tobytes())
+                   if self.record is not None or replay else None)
+            seen = replay.get(key) if replay else None
+            if seen is not None and (seen.cap == cap or (
+                    seen.cap < cap and seen.stop_code != nlopt.MAXEVAL_REACHED)):
+                self.attempts.append(dataclasses.replace(seen.attempt, solve_time_s=0.0))
+                continue  # the first pass's rejection, retraced point for point (Notes)
+            att, ev, x = _attempt(prob, tier, nc, x0, time_left, cap, use_native)
+            self.attempts.append(att)
+            if (self.record is not None and not att.accepted and not att.timed_out
+                    and not ev.bound_hit):
+                self.record[key] = _Rejection(att, ev.cap, ev.stop_code)
+            self.timed_out = self.timed_out or att.timed_out
+            if att.accepted:
+                return dataclasses.replace(_bezier_plan(prob, ev, x),
+                                           reason=f"converged ({tier})")
         return None
-    if cfg.downwind_excursion_gain > 0.0:
-        # no Bézier plan within the downwind bound: the planner again without it (its
-        # plan, or the fallback it finds, is the call's answer; its evaluations count too)
-        left = max(deadline - time.perf_counter(), 0.05)
-        free = plan(state, target_ne, wind_ne, params,
-                    dataclasses.replace(cfg, downwind_excursion_gain=0.0, total_time_cap_s=left),
-                    terrain, previous=previous, use_native=use_native,
-                    approach_wind_ne=approach_wind_ne, _replay=record)
+
+    def finish(self, result: Plan, t_start: float, *, altitude_margin_m: float,
+               timed_out: bool, reason: str | None = None) -> Plan:
+        """``result`` with this run's attempts, evaluations and the call's solve time."""
         return dataclasses.replace(
-            free, attempts=tuple(attempts) + free.attempts,
-            evaluations=sum(a.evaluations for a in attempts) + free.evaluations,
-            timed_out=timed_out or free.timed_out,
+            result, attempts=tuple(self.attempts), evaluations=self.evaluations(),
+            altitude_margin_m=altitude_margin_m, timed_out=timed_out,
             solve_time_s=time.perf_counter() - t_start,
-            reason=f"{free.reason}; none within the downwind bound")
-    margin = margin_now()
+            reason=result.reason if reason is None else reason)
+
+
+def _fallback(state: GuidanceState, prob: PlanningProblem, wind_ne,
+              terrain: Heightfield | None, checks: _MarginChecks) -> tuple[Plan, str]:
+    """The fallback when no Bézier plan was accepted, and why: the best-effort Dubins
+    approach when no path via the FAP is left, the Dubins fallback for a negative Eq. 12
+    margin (or, with ``fap_aware_fallback``, too low to fly via the FAP), else the
+    circle."""
+    cfg, params = prob.config, prob.params
+    margin = checks.margin()
     short_for_fap = False
     if margin >= 0.0 and cfg.fap_aware_fallback:
         # Eq. 12 glides straight to the target; a Bézier plan must reach the FAP and fly
@@ -681,27 +762,20 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
         fa_len = float(np.hypot(*(prob.target - prob.fap)))
         m_fap = altitude_margin(state, prob.fap, prob.wind, params)
         short_for_fap = m_fap - params.v_z_mps * fa_len / prob.final_speed_mps < 0.0
-    if no_fap_route():
-        rch = reach_box[0]
+    if checks.no_fap_route():
         rule = "closest" if cfg.best_effort == "closest" else "into_wind"
         fb = (dubins_fallback(state, prob.target, wind_ne, params, cfg, terrain)
               if rule == "closest" else
               into_wind_fallback(state, prob.target, wind_ne, params, cfg, terrain))
         fb = dataclasses.replace(fb, extras={**fb.extras, "best_effort": rule,
-                                             "fap_reach_t_max_s": rch.t_max_s})
+                                             "fap_reach_t_max_s": checks.reach().t_max_s})
         aim = "land as close as possible" if rule == "closest" else "land short, into the wind"
-        why = (f"no approach into the wind left: Eq. 12 margin {margin:.1f} m > 0, but no "
-               f"path reaches the FAP and flies the final approach (FAP-aware bound); "
-               f"best effort: {aim}")
-    elif margin < 0.0 or short_for_fap:
+        return fb, (f"no approach into the wind left: Eq. 12 margin {margin:.1f} m > 0, but "
+                    f"no path reaches the FAP and flies the final approach (FAP-aware bound); "
+                    f"best effort: {aim}")
+    if margin < 0.0 or short_for_fap:
         fb = dubins_fallback(state, prob.target, wind_ne, params, cfg, terrain)
-        why = ("no Bézier path and negative altitude margin" if margin < 0.0 else
-               "no Bézier path; positive altitude margin but too low to fly via the FAP")
-    else:
-        fb = circle_fallback(state, prob.target, wind_ne, params, cfg, terrain)
-        why = "no Bézier path and positive altitude margin"
-    return dataclasses.replace(
-        fb, attempts=tuple(attempts),
-        evaluations=sum(a.evaluations for a in attempts),
-        altitude_margin_m=margin, timed_out=timed_out or fb.timed_out,
-        solve_time_s=time.perf_counter() - t_start, reason=why)
+        return fb, ("no Bézier path and negative altitude margin" if margin < 0.0 else
+                    "no Bézier path; positive altitude margin but too low to fly via the FAP")
+    return (circle_fallback(state, prob.target, wind_ne, params, cfg, terrain),
+            "no Bézier path and positive altitude margin")
