@@ -35,7 +35,7 @@ def wind_from(w_n: float, w_e: float) -> tuple[float, float]:
     return speed, math.degrees(math.atan2(-w_e, -w_n)) % 360.0
 
 
-def wrap_pi(a: float) -> float:
-    """Wrap an angle in radians to (-pi, pi]."""
-    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi)) if not (
-        -math.pi < a <= math.pi) else a
+def wrap_deg(a: float) -> float:
+    """Angle in degrees to [0, 360) (a value that rounds to 360 maps to 0)."""
+    r = float(a) % 360.0
+    return 0.0 if r >= 360.0 else r

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from foilpath.geometry.angles import wrap_from_minus_pi
 from foilpath.guidance import cost as K
 from foilpath.guidance import native
 from foilpath.guidance import planner as P
@@ -76,16 +77,8 @@ def test_angle_between_matches_atan2(a, d, v):
     """|Δψ| from the chord (series for small steps) equals |wrap(atan2 difference)|."""
     an, ae = v * math.cos(a), v * math.sin(a)
     bn, be = v * math.cos(a + d), v * math.sin(a + d)
-    exact = abs(K.wrap_pi(d))
+    exact = abs(wrap_from_minus_pi(d))
     assert K._angle_between(an, ae, bn, be, v) == pytest.approx(exact, abs=3e-7)
-
-
-@given(a=st.floats(-20.0, 20.0))
-def test_wrap_pi_range_and_equivalence(a):
-    w = K.wrap_pi(a)
-    assert -math.pi <= w < math.pi
-    assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
-    assert math.isclose(math.sin(w), math.sin(a), abs_tol=1e-9)
 
 
 def test_native_refuses_mismatched_sizes():

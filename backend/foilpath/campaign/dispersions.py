@@ -40,6 +40,7 @@ from ..scenario import (
     parse_scenario,
     planner_config_of,
 )
+from ..units import wrap_deg
 from ..vehicle.parameters import KinematicParams
 from .spec import Campaign, DiscRegion, RectangleRegion, SquareRegion
 
@@ -68,12 +69,6 @@ def simulation_seed(master_seed: int, k: int) -> int:
     """``simulation.seed`` of run ``k`` (0 ≤ seed < 2**63)."""
     sim = run_seed_sequence(master_seed, k).spawn(2)[1]
     return int(sim.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-
-
-def wrap_deg(a: float) -> float:
-    """Angle in degrees to [0, 360) (a value that rounds to 360 maps to 0)."""
-    r = float(a) % 360.0
-    return 0.0 if r >= 360.0 else r
 
 
 def sample_region(region, target_ne, rng: np.random.Generator) -> tuple[float, float]:

@@ -55,6 +55,7 @@ import numpy as np
 from numba import njit
 
 from foilpath.control.turn_model import TurnModel
+from foilpath.geometry.angles import wrap_from_minus_pi
 
 
 def prediction_matrices(A: np.ndarray, B: np.ndarray, C: np.ndarray, n: int
@@ -142,10 +143,6 @@ def _gain_kernel(K, q, r):
                 acc -= L[k, i] * G[k, c]
             G[i, c] = acc / L[i, i]
     return G
-
-
-def _wrap(a: float) -> float:
-    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
 
 
 @dataclass(frozen=True, eq=False)
@@ -466,7 +463,7 @@ class MPCController:
         else:
             psi_des = self.desired_horizon(t, desired)
             ref = float(psi_des[0])
-        psi_u = ref + _wrap(psi - ref)
+        psi_u = ref + wrap_from_minus_pi(psi - ref)
         m = self.config.u_max
         if self._arx:
             return self._command_arx(t, psi_u, r, psi_des, m)

@@ -38,6 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..geometry.angles import unwrap_near  # noqa: F401  (the old import path)
 from .normals import NormalStream
 
 
@@ -271,7 +272,3 @@ class NavSensors:
             yaw = self._mag
         return NavSolution(sn, se, self._baro, fvn, fve, yaw, tm, new_fix)
 
-
-def unwrap_near(angle: float, reference: float) -> float:
-    """``angle`` (rad) shifted by a multiple of 2π to lie within π of ``reference``."""
-    return reference + (angle - reference + math.pi) % (2.0 * math.pi) - math.pi

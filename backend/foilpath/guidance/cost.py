@@ -70,19 +70,6 @@ FINE_FACTOR = 2
 """Fine τ samples per output sample used for the arc-length table."""
 
 
-@nb.njit(cache=True)
-def wrap_pi(a):
-    """Wrap an angle (rad) to [−π, π).
-
-    The kernel wraps differences of two wrapped angles (|a| < 2π), where two branches
-    are several times cheaper than the floating-point modulo; larger angles take it."""
-    if -math.pi <= a < math.pi:
-        return a
-    if -3.0 * math.pi <= a < 3.0 * math.pi:
-        return a - 2.0 * math.pi if a >= math.pi else a + 2.0 * math.pi
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 @nb.njit(cache=True, inline="always")
 def _norm(a, b):
     """√(a² + b²) without hypot's overflow guard (lengths here are far from overflow)."""

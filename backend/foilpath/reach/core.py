@@ -34,6 +34,7 @@ from ..environment.terrain import Heightfield
 from ..guidance.fallback import altitude_margin
 from ..guidance.plan import GuidanceState, Plan, PlannerConfig
 from ..guidance.planner import make_problem, plan
+from ..units import wrap_deg
 from ..vehicle.parameters import KinematicParams
 from .grid import ReachError, ReachGrid, default_grid, even_headings, validate_altitudes
 
@@ -445,12 +446,6 @@ def _wind_json(z: float, w) -> dict:
     to_deg = wrap_deg(math.degrees(math.atan2(we, wn))) if speed > 0 else 0.0
     return {"altitude_m": z, "north_mps": wn, "east_mps": we, "speed_mps": speed,
             "to_deg": to_deg}
-
-
-def wrap_deg(a: float) -> float:
-    """Angle in degrees to [0, 360) (a value that rounds to 360 maps to 0)."""
-    r = float(a) % 360.0
-    return 0.0 if r >= 360.0 else r
 
 
 def _fly_run_json(r: dict) -> dict:

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..io.files import atomic_path
-from ..units import FT
-from .core import OFF_GRID, UNDER_GROUND, ReachResult, wrap_deg
+from ..units import FT, wrap_deg
+from .core import OFF_GRID, UNDER_GROUND, ReachResult
 from .grid import glide_disc
 
 

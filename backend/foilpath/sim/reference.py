@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from ..control.mpc import DesiredYaw
-from ..geometry.angles import wrap_angle
+from ..geometry.angles import wrap_angle, wrap_angle_kernel
 from ..guidance.kinematics import step_exact
 from ..guidance.plan import GuidanceState, Plan, PlanKind
 from ..guidance.planner import N_FINAL_APPROACH
@@ -179,17 +179,6 @@ class ActivePlan:
         return math.sqrt(dn * dn + de * de + dh * dh)
 
 
-_TWO_PI = 2.0 * math.pi
-
-
-@nb.njit(cache=True, inline="always")
-def _wrap(a):
-    """``geometry.angles.wrap_angle`` of one float, as its array branch computes it
-    (numpy's float ``mod`` and Python's ``%`` are the same fmod-based operation)."""
-    r = math.pi - ((math.pi - a) % _TWO_PI)
-    return r + _TWO_PI if r <= -math.pi else r
-
-
 @nb.njit(cache=True)
 def crab_yaw(base, vn, ve, corr, wn, we, v, cross_limit, high):
     """The crab-compensated desired yaw of :meth:`ActivePlan._tracked`, rad, compiled.
@@ -229,7 +218,8 @@ def crab_yaw(base, vn, ve, corr, wn, we, v, cross_limit, high):
             vg_b = along - root
             psi_b = math.atan2(vg_b * sg - we, vg_b * cg - wn)
             ok_b = root2 >= 0.0 and vg_b > 0.0
-            use_b = ok_b and ((not ok) or abs(_wrap(psi_b - b)) < abs(_wrap(psi - b)))
+            use_b = ok_b and ((not ok) or abs(wrap_angle_kernel(psi_b - b))
+                                < abs(wrap_angle_kernel(psi - b)))
             if use_b:
                 psi, vg = psi_b, vg_b
             ok = ok or use_b
@@ -237,7 +227,7 @@ def crab_yaw(base, vn, ve, corr, wn, we, v, cross_limit, high):
             psi = vg = math.nan
         good = (math.hypot(vn[i], ve[i]) > 1e-3 and math.isfinite(vg)
                 and (high or vg > 0.05 * v))
-        out[i] = b + _wrap(psi - b) if good else b + corr
+        out[i] = b + wrap_angle_kernel(psi - b) if good else b + corr
     return out
 
 
