@@ -17,7 +17,8 @@ from foilpath.campaign.executors import (
     SerialExecutor,
     make_executor,
 )
-from foilpath.campaign.montecarlo import fly_run, run_campaign, start_campaign
+from foilpath.campaign.jobs import start_campaign
+from foilpath.campaign.montecarlo import fly_run, run_campaign
 from foilpath.campaign.spec import load_campaign
 
 CAMPAIGN = load_campaign("paper-flat").with_overrides(runs=14)

@@ -69,7 +69,8 @@ def test_ground_course_matches_wind_triangle():
     for hdg in np.linspace(-3, 3, 13):
         course, gs = kin.ground_course(hdg, (1.5, -2.0), P)
         psi, vg, ok = K.wind_triangle(math.cos(course), math.sin(course), 1.5, -2.0, P.v_ss_mps)
-        assert ok and vg == pytest.approx(gs) and wrap_angle(psi - hdg) == pytest.approx(0, abs=1e-9)
+        assert ok and vg == pytest.approx(gs)
+        assert wrap_angle(psi - hdg) == pytest.approx(0, abs=1e-9)
 
 
 def test_kernel_straight_path_altitude_closed_form():

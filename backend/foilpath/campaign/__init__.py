@@ -14,18 +14,13 @@ Public API (what the REST service and the CLI call)::
 
 from .dispersions import make_run_scenario, run_seed_sequence, simulation_seed
 from .executors import DaskExecutor, LocalExecutor, SerialExecutor, make_executor
-from .montecarlo import (
-    CampaignJob,
-    CampaignResult,
-    RunRecord,
-    fly_run,
-    run_campaign,
-    start_campaign,
-)
+from .jobs import CampaignJob, start_campaign
+from .montecarlo import CampaignResult, RunRecord, fly_run, run_campaign
 from .presets import preset_names
 from .report import write_report
 from .spec import Campaign, CampaignError, load_campaign, parse_campaign
-from .summary import CampaignSummary, cep, percentile, summarize
+from .stats import percentile
+from .summary import CampaignSummary, cep, summarize
 
 __all__ = [
     "Campaign", "CampaignError", "CampaignJob", "CampaignResult", "CampaignSummary",

@@ -1,11 +1,12 @@
-"""Flying a campaign: per-run records, the blocking driver and the background job.
+"""Flying a campaign: per-run records and the blocking driver.
 
 * :func:`fly_run` — run k alone: draws (:func:`~foilpath.campaign.dispersions.make_run_scenario`),
   ``scenario.build``, the closed-loop ``simulate``, a :class:`RunRecord`.  Any exception
   becomes a record with its error text and seed: a failed run is never dropped.
 * :func:`run_campaign` — every run on an executor, records sorted by run index.
-* :func:`start_campaign` — the same in a background thread, for the REST service:
-  :meth:`CampaignJob.progress`, :meth:`CampaignJob.cancel`, :meth:`CampaignJob.wait`.
+
+The same in a background thread, for the REST service, is
+:func:`foilpath.campaign.jobs.start_campaign` (above this module and the summary).
 """
 
 from __future__ import annotations
@@ -14,13 +15,14 @@ import math
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .dispersions import make_run_scenario, simulation_seed
-from .executors import Executor, LocalExecutor, ThreadedJob, error_text, execute
+from .executors import Executor, LocalExecutor, error_text, execute
 from .spec import Campaign
+from .stats import percentile
 
 Progress = Callable[[int, int], None]
 """``progress(done, total)``: called in the driver thread after every finished run."""
@@ -104,7 +106,6 @@ class RunRecord:
 
     def planner_time_stats(self) -> dict:
         """Mean, median, p95, max of this run's planner calls, s (NaN without calls)."""
-        from .summary import percentile
         t = np.asarray(self.planner_times_s, dtype=float)
         if t.size == 0:
             return {"calls": 0, "mean_s": math.nan, "median_s": math.nan, "p95_s": math.nan,
@@ -335,83 +336,3 @@ def run_campaign(campaign: Campaign, executor: Executor | None = None, *,
     return CampaignResult(campaign, method, tuple(records[k] for k in sorted(records)),
                           len(idx), cancelled, time.perf_counter() - t0, ex.describe(),
                           ex.workers)
-
-
-@dataclass
-class CampaignJob(ThreadedJob):
-    """A campaign flying in a background thread (what the REST service holds per job).
-
-    ``status`` is one of "running", "done", "cancelled", "failed"; ``results`` maps each
-    guidance method to its :class:`CampaignResult` as it completes; ``error`` holds the
-    text of an unexpected failure of the driver itself (run failures are records).
-    """
-
-    campaign: Campaign
-    methods: tuple
-    status: str = "running"
-    results: dict = field(default_factory=dict)
-    error: str | None = None
-    _done: int = 0
-    _total: int = 0
-    _cancel: threading.Event = field(default_factory=threading.Event)
-    _thread: threading.Thread | None = None
-    _lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def summaries(self) -> dict:
-        """Summary JSON per finished method (foilpath.campaign.summary)."""
-        from .summary import summarize
-        return {m: summarize(r).to_json() for m, r in self.results.items()}
-
-
-def start_campaign(campaign: Campaign, executor: Executor | None = None, *,
-                   methods: Sequence[str] | None = None, simulate: Callable | None = None,
-                   on_progress: Progress | None = None) -> CampaignJob:
-    """Start flying ``campaign`` in a background thread and return its job at once.
-
-    Parameters
-    ----------
-    campaign : Campaign
-    executor : Executor, optional
-        Default: a local process pool on every core; kept open across the methods.
-    methods : sequence of {"bezier", "baseline"}, optional
-        Guidance methods flown one after the other on the same draws; default the
-        campaign's own.
-    simulate : callable, optional
-        As in :func:`run_campaign`.
-    on_progress : callable, optional
-        Also called with (done, total) over all methods.
-
-    Returns
-    -------
-    CampaignJob
-    """
-    meths = tuple(methods) if methods else (campaign.method,)
-    for m in meths:
-        if m not in METHODS:
-            raise ValueError(f"guidance method must be one of {METHODS}, got {m!r}")
-    job = CampaignJob(campaign, meths)
-    job._total = campaign.runs * len(meths)
-    ex = executor if executor is not None else LocalExecutor()
-
-    def body() -> None:
-        try:
-            with ex:
-                for j, m in enumerate(meths):
-                    def prog(done: int, total: int, j=j) -> None:
-                        with job._lock:
-                            job._done = j * campaign.runs + done
-                        if on_progress is not None:
-                            on_progress(job._done, job._total)
-                    res = run_campaign(campaign, ex, guidance=m, simulate=simulate,
-                                       progress=prog, cancel=job._cancel)
-                    job.results[m] = res
-                    if res.cancelled:
-                        break
-            job.status = "cancelled" if job._cancel.is_set() else "done"
-        except Exception as exc:
-            job.error = error_text(exc)
-            job.status = "failed"
-
-    job._thread = threading.Thread(target=body, name=f"campaign-{campaign.name}", daemon=True)
-    job._thread.start()
-    return job

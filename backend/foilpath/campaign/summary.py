@@ -8,13 +8,9 @@ distances r_i of the runs that flew without error **and reached the ground**: a 
 hit the simulation's time limit has no impact point; it is counted apart
 (``timed_out_runs``) and left out of the CEP, the miss statistics and the mean point of
 impact.  CEP50 = P50(r), CEP90 = P90(r) with
-the percentile defined by linear interpolation between order statistics (Hyndman & Fan
-type 7, numpy's default "linear"): with r sorted ascending, r_(0) ≤ … ≤ r_(n−1),
-
-    h = (n − 1) p / 100,   P_p = r_(⌊h⌋) + (h − ⌊h⌋) (r_(⌊h⌋+1) − r_(⌊h⌋))
-
-so P0 is the smallest miss, P100 the largest, and for n = 1 every percentile is r_(0).
-Planner-time statistics use the same definition over every planner call of every run.
+the percentile of :func:`foilpath.campaign.stats.percentile` (linear interpolation
+between order statistics, Hyndman & Fan type 7).  Planner-time statistics use the same
+definition over every planner call of every run.
 
 Confidence intervals of CEP50 / CEP90
 -------------------------------------
@@ -61,6 +57,7 @@ import numpy as np
 
 from ..units import FT, wind_vector
 from .montecarlo import CampaignResult, RunRecord
+from .stats import percentile
 
 BOOTSTRAP_RESAMPLES = 2000
 """B, bootstrap resamples of the CEP intervals."""
@@ -91,22 +88,6 @@ BREAKDOWN_TITLES = {"wind_fraction": "wind / V_ss", "final_plan_kind": "plan kin
                     "last_event_replan_height": "last event replan height"}
 """Row / axis titles of the groupings (an *event* replan: tracking error, circle retry or
 Dubins exit, not a periodic or Dubins refresh)."""
-
-
-def percentile(values, p: float) -> float:
-    """Percentile ``p`` (0-100) of ``values`` by linear interpolation (module docstring).
-
-    Returns NaN for no values.
-    """
-    x = np.sort(np.asarray(values, dtype=float).ravel())
-    if x.size == 0:
-        return math.nan
-    if not 0.0 <= p <= 100.0:
-        raise ValueError(f"percentile must be in [0, 100], got {p}")
-    h = (x.size - 1) * p / 100.0
-    lo = int(math.floor(h))
-    hi = min(lo + 1, x.size - 1)
-    return float(x[lo] + (h - lo) * (x[hi] - x[lo]))
 
 
 def cep(miss_m, fraction: float) -> float:

@@ -9,6 +9,8 @@ from enum import StrEnum
 
 import numpy as np
 
+from ..units import FT
+
 
 class PlanKind(StrEnum):
     """What a :class:`Plan` is (its ``kind``; equal to the plain strings)."""
@@ -185,9 +187,9 @@ class PlannerConfig:
     """
 
     n_per_curve: int = 50
-    fap_distance_m: float = 60 * 0.3048
+    fap_distance_m: float = 60 * FT
     fap_time_s: float = 0.0
-    z_r_m: float = 2 * 0.3048
+    z_r_m: float = 2 * FT
     k_m: float = 1e-3
     k_cp: float = 1e-3
     ftol_rel: float = 1e-6
@@ -197,7 +199,7 @@ class PlannerConfig:
     attempt_time_cap_s: float = 1.5
     total_time_cap_s: float = 3.0
     clearance_buffer_m: float = 5.0
-    circle_radius_m: float = 150 * 0.3048
+    circle_radius_m: float = 150 * FT
     max_curves: int = 3
     high_wind_factor: float = 0.95
     grouped_rate_constraints: bool = True

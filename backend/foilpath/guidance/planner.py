@@ -451,7 +451,7 @@ def dense_max_yaw_rate(control_points, wind_ne, v_air: float,
     curvature at ``n_per_curve`` parameter values per curve.
 
     With ground course γ, crosswind c and ground speed V_g of the wind triangle (Fig. 4),
-    γ̇ = κ V_g and dψ/dγ = V_g / √(V² − c²) (fallback.py, Eq. F7), so
+    γ̇ = κ V_g and dψ/dγ = V_g / √(V² − c²) (:mod:`.fallback.circle`, Eq. F7), so
 
         ψ̇ = κ V_g² / √(V² − c²)
 

@@ -10,6 +10,7 @@ from enum import StrEnum
 import numpy as np
 
 from ..guidance.plan import Plan
+from ..units import to_ft
 
 INTO_WIND_TOLERANCE_DEG = 45.0
 """A landing is "into the wind" when the heading is within this of the into-wind heading
@@ -321,7 +322,7 @@ class SimulationResult:
             land = ("no wind at landing" if not math.isfinite(rel) else
                     f"landing {fmt(rel, 0)}° off the wind near the ground")
             head += (f"horizontal miss {fmt(self.miss_distance_m)} m "
-                     f"({fmt(self.miss_distance_m / 0.3048, 0)} ft), impact "
+                     f"({fmt(to_ft(self.miss_distance_m), 0)} ft), impact "
                      f"({fmt(self.impact_north_m)}, {fmt(self.impact_east_m)}) m, {land}, "
                      f"{fmt(self.flight_time_s)} s flight")
         lines = [head + f", {self.profile} profile, wall {fmt(self.wall_time_s, 2)} s"]
