@@ -161,7 +161,6 @@ def circle_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
     wind, high = planning_wind(wind_ne, params, config.high_wind_factor)
     p0 = state.position
     psi0, z0 = float(state.heading_rad), float(state.altitude_m)
-    v, vz, kyr = params.v_ss_mps, params.v_z_mps, params.k_yr_m_per_rad
     margin = float(turn_and_glide(p0, z0, psi0, target, wind, params).margin_m)
 
     wspeed = math.hypot(wind[0], wind[1])
@@ -172,28 +171,11 @@ def circle_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
     gamma0, _ = ground_course(psi0, wind, params)
     entry, sigma, beta_j = _best_entry(p0, gamma0, target, r, rho_e)
 
-    s_e = np.unique(np.concatenate([entry.sample_s(step_m), entry.breakpoints()]))
-    ne_e, g_e = entry.poses(s_e)
-    arc = revolutions * 2.0 * math.pi * r
-    s_c = np.linspace(0.0, arc, int(math.ceil(arc / step_m)) + 1)
-    n_c, e_c, g_c = _circle_pose(target, r, beta_j + sigma * s_c / r, sigma)
-    join_index = len(s_e) - 1  # the join is the entry's last sample, on the circle
-    n = np.concatenate([ne_e[:, 0], n_c[1:]])
-    e = np.concatenate([ne_e[:, 1], e_c[1:]])
-    gam = np.concatenate([g_e, g_c[1:]])
-    s = np.concatenate([s_e, entry.length_m + s_c[1:]])
-
-    psi, vg = wind_triangle(gam, wind, v)
-    dt = np.diff(s) * 0.5 * (1.0 / vg[:-1] + 1.0 / vg[1:])
-    t = np.concatenate([[0.0], np.cumsum(dt)])
-    dz = vz * dt + kyr * np.abs(wrap_angle(np.diff(psi)))
-    z = z0 - np.concatenate([[0.0], np.cumsum(dz)])
-    t, n, e, z, psi, contact = truncate_at_contact(t, n, e, z, psi, terrain)
-
-    g_rev = np.linspace(0.0, 2.0 * math.pi, 721)
-    _, vg_rev = wind_triangle(g_rev, wind, v)
-    t_rev = float(np.trapezoid(r / vg_rev, g_rev))
-    dz_rev = vz * t_rev + 2.0 * math.pi * kyr
+    (n, e, gam, s), join_index = _entry_and_circle(entry, target, r, beta_j, sigma, step_m,
+                                                   revolutions)
+    t, n, e, z, psi, contact = truncate_at_contact(
+        *_flown_in_wind(n, e, gam, s, z0, wind, params), terrain)
+    t_rev, dz_rev = _revolution(r, wind, params)
 
     direction = "clockwise" if sigma > 0 else "counter-clockwise"
     reason = (f"no valid Bezier path, altitude margin {margin:.1f} m: circling "
@@ -211,3 +193,42 @@ def circle_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
                 "revolution_time_s": t_rev, "altitude_per_revolution_m": dz_rev,
                 "ground_contact": bool(contact)},
     )
+
+
+def _entry_and_circle(entry: DubinsPath, target, r: float, beta_j: float, sigma: int,
+                      step_m: float, revolutions: float) -> tuple:
+    """Ground samples of the entry and then ``revolutions`` turns of the circle, every
+    ``step_m`` of ground arc: ``((n, e, gamma, s), join_index)`` with the ground course
+    gamma (rad) and ground arc length s (m); the join is the entry's last sample."""
+    s_e = np.unique(np.concatenate([entry.sample_s(step_m), entry.breakpoints()]))
+    ne_e, g_e = entry.poses(s_e)
+    arc = revolutions * 2.0 * math.pi * r
+    s_c = np.linspace(0.0, arc, int(math.ceil(arc / step_m)) + 1)
+    n_c, e_c, g_c = _circle_pose(target, r, beta_j + sigma * s_c / r, sigma)
+    join_index = len(s_e) - 1  # the join is the entry's last sample, on the circle
+    n = np.concatenate([ne_e[:, 0], n_c[1:]])
+    e = np.concatenate([ne_e[:, 1], e_c[1:]])
+    gam = np.concatenate([g_e, g_c[1:]])
+    s = np.concatenate([s_e, entry.length_m + s_c[1:]])
+    return (n, e, gam, s), join_index
+
+
+def _flown_in_wind(n, e, gam, s, z0: float, wind, params: KinematicParams) -> tuple:
+    """A ground track flown in the wind: heading from (F1), time from dt = ds / V_g
+    (trapezoid rule), altitude from Eq. (6) as V_z dt + k_yr |d psi| per interval;
+    returns the sampled path ``(t, n, e, z, psi)``."""
+    vz, kyr = params.v_z_mps, params.k_yr_m_per_rad
+    psi, vg = wind_triangle(gam, wind, params.v_ss_mps)
+    dt = np.diff(s) * 0.5 * (1.0 / vg[:-1] + 1.0 / vg[1:])
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    dz = vz * dt + kyr * np.abs(wrap_angle(np.diff(psi)))
+    z = z0 - np.concatenate([[0.0], np.cumsum(dz)])
+    return t, n, e, z, psi
+
+
+def _revolution(r: float, wind, params: KinematicParams) -> tuple[float, float]:
+    """T_rev (s) and dz_rev (m) of one turn of the circle of radius ``r``, Eq. (F8)."""
+    g_rev = np.linspace(0.0, 2.0 * math.pi, 721)
+    _, vg_rev = wind_triangle(g_rev, wind, params.v_ss_mps)
+    t_rev = float(np.trapezoid(r / vg_rev, g_rev))
+    return t_rev, params.v_z_mps * t_rev + 2.0 * math.pi * params.k_yr_m_per_rad
