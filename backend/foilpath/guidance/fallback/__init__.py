@@ -10,20 +10,18 @@ W = (w_n, w_e) the air's velocity, V = V_ss, omega = psi_dot_max, kappa = radius
 One module a job, each with its equations (paper numbers in parentheses, local ones
 F1-F8):
 
-============== =====================================================================
-:mod:`.wind`   the wind triangle (F1, F1') and the high-wind rule (F4)
-:mod:`.margin` the altitude margin, Eq. (12): the turn in the wind (F2), z_mar (F3)
-:mod:`.track`  the sampled path all fallbacks return: air path to ground (F6), ground
-               contact, the :class:`~foilpath.guidance.plan.Plan` built from it
-:mod:`.dubins` the Dubins fallback (F5, F6) and its refresh (turn and course kept)
-:mod:`.safe_glide` the terrain-safe glide: the Dubins fallback's best effort over high
-               ground (turn-then-glide trials, F2 and F6)
-:mod:`.into_wind` the best effort that lands short, into the wind
-:mod:`.circle` the circle about the target (F7, F8)
-============== =====================================================================
+* :mod:`.wind` -- the wind triangle (F1, F1') and the high-wind rule (F4);
+* :mod:`.margin` -- the altitude margin, Eq. (12): the turn in the wind (F2), z_mar (F3);
+* :mod:`.track` -- the sampled path all fallbacks return: air path to ground (F6), ground
+  contact, the :class:`~foilpath.guidance.plan.Plan` built from it;
+* :mod:`.dubins` -- the Dubins fallback (F5, F6) and its refresh (turn and course kept);
+* :mod:`.safe_glide` -- the terrain-safe glide, the Dubins fallback's best effort over
+  high ground (turn-then-glide trials, F2 and F6);
+* :mod:`.into_wind` -- the best effort that lands short, into the wind;
+* :mod:`.circle` -- the circle about the target (F7, F8).
 
-The names below are the package's public ones; ``from foilpath.guidance.fallback import
-X`` keeps working for all of them.
+The package re-exports the public names of its modules (all those of the single module
+it was), so ``from foilpath.guidance.fallback import X`` works for each of them.
 """
 
 from .circle import circle_fallback, required_circle_radius
