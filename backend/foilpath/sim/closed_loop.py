@@ -49,10 +49,9 @@ import numpy as np
 from ..control.mpc import MPCConfig, MPCController
 from ..control.turn_model import TurnModel
 from ..environment.estimator import make_estimator
-from ..environment.sensors import NavSensors, SensorConfig
+from ..environment.sensors import NavSensors, SensorConfig, unwrap_near
 from ..environment.terrain import Heightfield, bilinear_height
 from ..environment.wind import SteadyWind, WindField
-from ..geometry.angles import unwrap_near
 from ..guidance.fallback import TERRAIN_STRIKE_HEIGHT_M as _STRIKE_HEIGHT_M
 from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
 from ..guidance.homing import (
