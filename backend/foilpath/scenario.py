@@ -13,6 +13,7 @@ packages never import them.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -28,15 +29,18 @@ from pydantic import (
     Field,
     PrivateAttr,
     ValidationError,
+    create_model,
     model_validator,
 )
 
-from .environment.sensors import SensorConfig
+from .declare import Setting, settings_of
+from .environment.estimator import ESTIMATOR_KINDS
+from .environment.sensors import BaroConfig, GnssConfig, HeadingConfig, SensorConfig
 from .environment.terrain import Heightfield
 from .environment.wind import LayeredProfile, PowerLawProfile, SteadyWind, gust_config_from_spec
 from .guidance.plan import GuidanceState, PlannerConfig
 from .sim.closed_loop import FlightSetup
-from .sim.settings import PROFILES, GuidanceSettings, profile_defaults
+from .sim.settings import GuidanceSettings, flat_settings, profile_defaults
 from .vehicle.parameters import KinematicParams
 from .vehicle.reference import REFERENCE_FIT
 
@@ -276,173 +280,97 @@ class VehicleSpec(_Model):
     turn_polar: tuple[float, float, float, float] | None = None
 
 
-class PlannerSpec(_Model):
-    """Overrides of :class:`foilpath.guidance.plan.PlannerConfig` (same names)."""
+def _annotation(st: Setting):
+    """The pydantic annotation of a declared setting (choices become a Literal)."""
+    tp = Literal[st.choices] if st.choices is not None else st.type
+    return tp | None if st.nullable else tp
 
-    n_per_curve: int | None = Field(None, ge=5, le=500)
-    fap_distance_m: float | None = Field(None, ge=0.0, le=2000.0)
-    fap_time_s: float | None = Field(None, ge=0.0, le=600.0)
-    z_r_m: float | None = Field(None, gt=0.0, le=100.0)
-    k_m: float | None = Field(None, ge=0.0, le=10.0)
-    k_cp: float | None = Field(None, ge=0.0, le=10.0)
-    ftol_rel: float | None = Field(None, gt=0.0, lt=1.0)
-    ftol_abs_m: float | None = Field(None, ge=0.0, le=100.0)
-    max_evals: int | None = Field(None, ge=10, le=100_000)
-    max_total_evals: int | None = Field(None, ge=10, le=1_000_000)
-    attempt_time_cap_s: float | None = Field(None, gt=0.0, le=60.0)
-    total_time_cap_s: float | None = Field(None, gt=0.0, le=300.0)
-    clearance_buffer_m: float | None = Field(None, ge=0.0, le=500.0)
-    circle_radius_m: float | None = Field(None, gt=1.0, le=5000.0)
-    max_curves: int | None = Field(None, ge=1, le=6)
-    high_wind_factor: float | None = Field(None, gt=0.1, lt=1.0)
-    grouped_rate_constraints: bool | None = None
-    fap_aware_fallback: bool | None = None
-    high_wind_mode: Literal["drift", "paper"] | None = None
-    yaw_rate_margin: float | None = Field(None, ge=1.0, lt=10.0)
-    reach_rule: Literal["eq12", "fap"] | None = None
-    best_effort: Literal["closest", "into_wind"] | None = None
-    drop_zone_guesses: bool | None = None
-    turn_dependent_speed: bool | None = None
-    downwind_excursion_gain: float | None = Field(None, ge=0.0, le=1000.0)
-    downwind_excursion_min_m: float | None = Field(None, gt=0.0, le=10_000.0)
-    terrain_best_effort: bool | None = None
-    kinematics: VehicleSpec | None = Field(
+
+def settings_model(name: str, doc: str, settings, *, overrides: bool, base=None,
+                   extra: dict | None = None):
+    """A file-contract model of declared settings (:mod:`foilpath.declare`).
+
+    Each setting becomes a field of the same name, type, bounds and description.  With
+    ``overrides`` (the ``planner`` and ``guidance`` blocks) a field is optional and null
+    (the guidance profile's or the dataclass's default applies), unless the declaration
+    is ``explicit``; without, it takes the declared default.  ``extra``: further fields
+    (``name: (annotation, FieldInfo)``) after the settings.
+    """
+    fields_ = {}
+    for st in settings:
+        ann, kw = _annotation(st), {**st.bounds(), "description": st.doc}
+        if overrides and not st.explicit:
+            fields_[st.name] = (ann | None, Field(None, **kw))
+        else:
+            fields_[st.name] = (ann, Field(st.default, **kw))
+    fields_.update(extra or {})
+    return create_model(name, __base__=base or _Model, __doc__=doc, __module__=__name__,
+                        **fields_)
+
+
+PlannerSpec = settings_model(
+    "PlannerSpec", "Overrides of :class:`foilpath.guidance.plan.PlannerConfig` (same names).",
+    settings_of(PlannerConfig), overrides=True,
+    extra={"kinematics": (VehicleSpec | None, Field(
         None, description="the planner's kinematic model (the 6DOF plant stays the "
-                          "reference vehicle)")
+                          "reference vehicle)"))})
 
-
-class GuidanceSpec(_Model):
+GuidanceSpec = settings_model(
+    "GuidanceSpec",
     """Overrides of :class:`foilpath.sim.closed_loop.GuidanceSettings` (same names;
     Fowler & Rogers Eqs. 13-14, Sec. III).  A field left out (None) takes the dataclass's
     default, so the two cannot drift apart.  ``method`` and ``mpc_horizon_s`` keep
     explicit defaults (the campaign code and the service read them from the spec); a
-    test asserts they equal the dataclass's."""
-
-    profile: Literal[PROFILES] = Field("foilpath", description=(
-        "named defaults of these settings and of the planner's: 'foilpath' (the default "
-        "loop) or 'paper' (only what Fowler & Rogers Sec. II-III describe); explicit "
-        "fields override them (docs/guidance-profiles.md)"))
-    d_tol_m: float | None = Field(None, ge=0.0, le=10_000.0)
-    d_0_m: float | None = Field(None, ge=0.0, le=10_000.0)
-    replan_lead_s: float | None = Field(None, ge=0.0, le=30.0)
-    circle_retry_s: float | None = Field(None, gt=0.0, le=600.0)
-    min_replan_interval_s: float | None = Field(None, ge=0.0, le=600.0)
-    replan_min_altitude_m: float | None = Field(None, ge=0.0, le=10_000.0)
-    mpc_horizon_s: float = Field(2.5, gt=0.0, le=30.0)
-    mpc_preturn_s: float | None = Field(None, ge=0.0, le=30.0)
-    method: Literal["bezier", "baseline"] = "bezier"
-    baseline_period_s: float | None = Field(None, gt=0.0, le=600.0)
-    cross_track_lookahead_m: float | None = Field(None, ge=0.0, le=10_000.0)
-    cross_track_lookahead_s: float | None = Field(None, ge=0.0, le=60.0)
-    cross_track_filter_s: float | None = Field(None, ge=0.0, le=60.0)
-    cross_track_max_rad: float | None = Field(None, ge=0.0, le=1.5)
-    replan_period_s: float | None = Field(None, ge=0.0, le=600.0)
-    full_refresh_after_s: float | None = Field(None, ge=0.0, le=600.0)
-    periodic_stop_before_fap_s: float | None = Field(None, ge=0.0, le=600.0)
-    drift_switch_ratio: float | None = Field(None, ge=1.0, le=10.0)
-    plan_wind_filter_s: float | None = Field(None, ge=0.0, le=600.0)
-    approach_wind_filter_s: float | None = Field(None, ge=0.0, le=600.0)
-    crab_compensation: bool | None = None
-    crab_filter_s: float | None = Field(None, ge=0.0, le=60.0)
-    align_height_m: float | None = Field(None, ge=0.0, le=1000.0)
-    align_max_wind_mps: float | None = Field(None, ge=0.0, le=100.0)
-    align_dubins_height_m: float | None = Field(None, ge=0.0, le=1000.0)
-    align_dubins_max_off_deg: float | None = Field(None, ge=0.0, le=90.0)
-    crab_cross_limit: float | None = Field(None, gt=0.0, le=1.0)
-    keep_bezier: bool | None = None
-    dubins_refresh: bool | None = None
-    dubins_resume: bool | None = None
-    periodic_fallback: bool | None = None
-    flare_height_m: float | None = Field(None, ge=0.0, le=100.0, description=(
-        "flare (both brakes) at this sensed height above the ground, m; 0 (the default):"
-        " no flare (the paper)"))
-    flare_brake: float | None = Field(None, gt=0.0, le=1.0)
-    glide_control: bool | None = Field(None, description=(
-        "glide-slope control with both brakes on the final approach (sim.settings."
-        "GlideSettings)"))
-    glide_max_brake: float | None = Field(None, ge=0.0, le=1.0)
-    glide_reserve_m: float | None = Field(None, ge=0.0, le=100.0)
-    glide_reserve_along_m: float | None = Field(None, ge=0.0, le=500.0)
-    glide_reserve_max_m: float | None = Field(None, ge=0.0, le=100.0)
-    glide_steering_priority: bool | None = None
-    glide_energy_gain_per_m: float | None = Field(None, ge=0.0, le=10.0)
-    glide_energy_deadband_m: float | None = Field(None, ge=0.0, le=100.0)
-    glide_energy_max_brake: float | None = Field(None, ge=0.0, le=1.0)
-    glide_homing_wind_ratio: float | None = Field(None, ge=0.0, le=5.0)
-    glide_homing_margin: float | None = Field(None, ge=0.0, le=0.9)
-    glide_homing_back: float | None = Field(None, ge=0.0, le=10.0)
-    glide_homing_max_height_m: float | None = Field(None, ge=0.0, le=10_000.0)
+    test asserts they equal the dataclass's.""",
+    [dataclasses.replace(st, name=flat) for flat, st in flat_settings()],
+    overrides=True)
 
 
-class EstimatorSpec(_Model):
+class _EstimatorModel(_Model):
+    def core_spec(self) -> dict:
+        """The ``environment.estimator.make_estimator`` dict of this block (the kind's
+        own keys only)."""
+        params = ESTIMATOR_KINDS[self.kind]
+        own = () if params is None else dataclasses.fields(params)
+        return {"kind": self.kind, **{f.name: getattr(self, f.name) for f in own}}
+
+
+def estimator_settings() -> tuple:
+    """The declared settings of every estimator kind (:data:`ESTIMATOR_KINDS`), in the
+    kinds' order; a name two kinds share must be declared alike."""
+    out: dict = {}
+    for params in ESTIMATOR_KINDS.values():
+        for st in settings_of(params) if params is not None else ():
+            if out.setdefault(st.name, st) != st:
+                raise TypeError(f"estimator setting {st.name!r} is declared twice, unalike")
+    return tuple(out.values())
+
+
+EstimatorSpec = settings_model(
+    "EstimatorSpec",
     """Wind estimator: ``true`` (guidance sees the true wind), the paper's moving average
     (``window_s``, ``noise_fraction``) or ``gnss-ls``, the least-squares wind from the
     GNSS ground velocity over a window of headings (Cho et al. 2011; ``fit_window_s``,
     ``sample_period_s``, ``min_heading_spread_deg``, ``outlier_sigma``,
-    ``airspeed_mps``: null = the planner's V_ss; docs/sensing.md)."""
+    ``airspeed_mps``: null = the planner's V_ss; docs/sensing.md).""",
+    (Setting("kind", str, False, "true", choices=tuple(ESTIMATOR_KINDS)),
+     *estimator_settings()), overrides=False, base=_EstimatorModel)
 
-    kind: Literal["true", "moving-average", "gnss-ls"] = "true"
-    window_s: float = Field(4.0, gt=0.0, le=600.0)
-    noise_fraction: float = Field(0.1, ge=0.0, le=2.0)
-    fit_window_s: float = Field(30.0, gt=0.0, le=600.0)
-    sample_period_s: float = Field(0.2, gt=0.0, le=10.0)
-    min_heading_spread_deg: float = Field(120.0, gt=0.0, le=360.0)
-    outlier_sigma: float = Field(3.0, ge=0.0, le=100.0)
-    airspeed_mps: float | None = Field(None, gt=0.5, le=100.0)
-    triangle_window_s: float = Field(10.0, gt=0.0, le=600.0)
-
-    def core_spec(self) -> dict:
-        """The ``environment.estimator.make_estimator`` dict of this block (the kind's
-        own keys only)."""
-        if self.kind == "true":
-            return {"kind": "true"}
-        if self.kind == "moving-average":
-            return {"kind": self.kind, "window_s": self.window_s,
-                    "noise_fraction": self.noise_fraction}
-        return {"kind": self.kind, "fit_window_s": self.fit_window_s,
-                "sample_period_s": self.sample_period_s,
-                "min_heading_spread_deg": self.min_heading_spread_deg,
-                "outlier_sigma": self.outlier_sigma, "airspeed_mps": self.airspeed_mps,
-                "triangle_window_s": self.triangle_window_s}
-
-
-class GnssSpec(_Model):
-    """GNSS receiver (``environment.sensors.GnssConfig``; defaults: docs/sensing.md)."""
-
-    position_noise_m: float = Field(0.5, ge=0.0, le=100.0)
-    position_bias_m: float = Field(2.0, ge=0.0, le=1000.0)
-    position_bias_walk_m_per_sqrt_s: float = Field(0.05, ge=0.0, le=10.0)
-    velocity_noise_mps: float = Field(0.05, ge=0.0, le=10.0)
-    velocity_bias_walk_mps_per_sqrt_s: float = Field(0.002, ge=0.0, le=1.0)
-    rate_hz: float = Field(5.0, gt=0.0, le=100.0)
-    latency_s: float = Field(0.1, ge=0.0, le=5.0)
-
-
-class BaroSpec(_Model):
-    """Barometric altimeter (``environment.sensors.BaroConfig``)."""
-
-    noise_m: float = Field(0.3, ge=0.0, le=100.0)
-    bias_m: float = Field(1.0, ge=0.0, le=1000.0)
-    drift_mps: float = Field(0.005, ge=0.0, le=1.0)
-    rate_hz: float = Field(25.0, gt=0.0, le=200.0)
-
-
-class HeadingSpec(_Model):
-    """Heading source (``environment.sensors.HeadingConfig``)."""
-
-    source: Literal["magnetometer", "gnss-course"] = "magnetometer"
-    noise_deg: float = Field(1.0, ge=0.0, le=90.0)
-    bias_deg: float = Field(2.0, ge=0.0, le=90.0)
-    rate_hz: float = Field(10.0, gt=0.0, le=200.0)
-
-
-class SensorsSpec(_Model):
-    """Navigation sensors; ``enabled: false`` (default): the guidance reads the true state."""
-
-    enabled: bool = False
-    gnss: GnssSpec = GnssSpec()
-    baro: BaroSpec = BaroSpec()
-    heading: HeadingSpec = HeadingSpec()
+GnssSpec = settings_model(
+    "GnssSpec", "GNSS receiver (``environment.sensors.GnssConfig``; defaults: docs/sensing.md).",
+    settings_of(GnssConfig), overrides=False)
+BaroSpec = settings_model(
+    "BaroSpec", "Barometric altimeter (``environment.sensors.BaroConfig``).",
+    settings_of(BaroConfig), overrides=False)
+HeadingSpec = settings_model(
+    "HeadingSpec", "Heading source (``environment.sensors.HeadingConfig``).",
+    settings_of(HeadingConfig), overrides=False)
+SensorsSpec = settings_model(
+    "SensorsSpec",
+    "Navigation sensors; ``enabled: false`` (default): the guidance reads the true state.",
+    settings_of(SensorConfig), overrides=False,
+    extra={"gnss": (GnssSpec, GnssSpec()), "baro": (BaroSpec, BaroSpec()),
+           "heading": (HeadingSpec, HeadingSpec())})
 
 
 class SimulationSpec(_Model):

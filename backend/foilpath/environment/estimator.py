@@ -28,10 +28,12 @@ from __future__ import annotations
 import abc
 import math
 from collections import deque
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numpy as np
 
+from ..declare import setting
 from .normals import NormalStream
 
 
@@ -355,8 +357,58 @@ class GnssWindEstimator(WindEstimator):
         return doc
 
 
-GNSS_KEYS = ("fit_window_s", "sample_period_s", "min_heading_spread_deg", "outlier_sigma",
-             "airspeed_mps", "triangle_window_s")
+@dataclass(frozen=True)
+class MovingAverageParams:
+    """Settings of the ``moving-average`` estimator (:class:`MovingAverageEstimator`).
+
+    Attributes
+    ----------
+    window_s : float
+        Averaging window W, s (Fowler & Rogers Sec. IV: 4 s).
+    noise_fraction : float
+        σ of the noise on each component as a fraction of the true wind magnitude
+        (Sec. IV: 0.1).
+    """
+
+    window_s: float = setting(4.0, unit="s", gt=0.0, le=600.0)
+    noise_fraction: float = setting(0.1, ge=0.0, le=2.0, disperse=True)
+
+
+@dataclass(frozen=True)
+class GnssLsParams:
+    """Settings of the ``gnss-ls`` estimator (:class:`GnssWindEstimator`, docs/sensing.md).
+
+    Attributes
+    ----------
+    fit_window_s : float
+        Length of the least-squares window of GNSS velocities, s.
+    sample_period_s : float
+        One sample kept every this many seconds, s.
+    min_heading_spread_deg : float
+        Smallest spread of ground-velocity directions for the fit, deg.
+    outlier_sigma : float
+        Residual gate in robust σ; 0 switches the rejection off.
+    airspeed_mps : float or None
+        Known airspeed of the wind-triangle fallback, m/s; null: the planner's V_ss.
+    triangle_window_s : float
+        Window of the wind-triangle fallback's median, s.
+    """
+
+    fit_window_s: float = setting(30.0, unit="s", gt=0.0, le=600.0)
+    sample_period_s: float = setting(0.2, unit="s", gt=0.0, le=10.0)
+    min_heading_spread_deg: float = setting(120.0, unit="deg", gt=0.0, le=360.0)
+    outlier_sigma: float = setting(3.0, ge=0.0, le=100.0)
+    airspeed_mps: float | None = setting(None, unit="m/s", gt=0.5, le=100.0)
+    triangle_window_s: float = setting(10.0, unit="s", gt=0.0, le=600.0)
+
+
+ESTIMATOR_KINDS = {"true": None, "moving-average": MovingAverageParams,
+                   "gnss-ls": GnssLsParams}
+"""Every estimator kind and the dataclass declaring its settings (None: it has none).
+A new estimator is one entry here and its parameter dataclass: the scenario's
+``estimator`` block and the campaign's ``dispersions.estimator`` follow."""
+
+GNSS_KEYS = tuple(f.name for f in fields(GnssLsParams))
 """Keys of a ``gnss-ls`` estimator specification."""
 
 
@@ -369,11 +421,12 @@ def make_estimator(spec: dict | None, rng: np.random.Generator | None = None,
     spec : dict or None
         ``{"kind": "true"}`` (also for None),
         ``{"kind": "moving-average", "window_s": 4, "noise_fraction": 0.1}``
-        (missing keys take those defaults, Fowler & Rogers Sec. IV) or
+        (missing keys take the defaults of :class:`MovingAverageParams`, Fowler & Rogers
+        Sec. IV) or
         ``{"kind": "gnss-ls", "fit_window_s": 30, "sample_period_s": 0.2,
         "min_heading_spread_deg": 120, "outlier_sigma": 3, "airspeed_mps": null,
         "triangle_window_s": 10}``
-        (:class:`GnssWindEstimator`).
+        (:class:`GnssWindEstimator`; defaults: :class:`GnssLsParams`).
     rng : numpy.random.Generator or None
         The estimator's generator; needed when the noise fraction is positive.
     airspeed_mps : float or None
@@ -389,22 +442,21 @@ def make_estimator(spec: dict | None, rng: np.random.Generator | None = None,
         if spec:
             raise ValueError(f"unexpected keys for estimator 'true': {sorted(spec)}")
         return TrueWindEstimator()
+    if isinstance(kind, str) and kind in ESTIMATOR_KINDS:
+        params = ESTIMATOR_KINDS[kind]
+        extra = set(spec) - {f.name for f in fields(params)}
+        if extra:
+            raise ValueError(f"unexpected keys for estimator {kind!r}: {sorted(extra)}")
+        p = {}
+        for f in fields(params):  # missing keys: the declared defaults
+            v = spec.get(f.name, f.default)
+            p[f.name] = None if v is None and f.default is None else float(v)
     if kind == "moving-average":
-        extra = set(spec) - {"window_s", "noise_fraction"}
-        if extra:
-            raise ValueError(f"unexpected keys for estimator 'moving-average': {sorted(extra)}")
-        return MovingAverageEstimator(rng, float(spec.get("window_s", 4.0)),
-                                      float(spec.get("noise_fraction", 0.1)))
+        return MovingAverageEstimator(rng, p["window_s"], p["noise_fraction"])
     if kind == "gnss-ls":
-        extra = set(spec) - set(GNSS_KEYS)
-        if extra:
-            raise ValueError(f"unexpected keys for estimator 'gnss-ls': {sorted(extra)}")
-        a = spec.get("airspeed_mps")
+        a = p["airspeed_mps"]
         return GnssWindEstimator(
-            float(spec.get("fit_window_s", 30.0)), float(spec.get("sample_period_s", 0.2)),
-            float(spec.get("min_heading_spread_deg", 120.0)),
-            float(spec.get("outlier_sigma", 3.0)),
-            airspeed_mps if a is None else float(a),
-            float(spec.get("triangle_window_s", 10.0)))
+            p["fit_window_s"], p["sample_period_s"], p["min_heading_spread_deg"],
+            p["outlier_sigma"], airspeed_mps if a is None else a, p["triangle_window_s"])
     raise ValueError("estimator kind must be 'true', 'moving-average' or 'gnss-ls', got "
                      f"{kind!r}")

@@ -38,7 +38,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..declare import setting
 from .normals import NormalStream
+
+HEADING_SOURCES = ("magnetometer", "gnss-course")
+"""``HeadingConfig.source`` values."""
 
 
 @dataclass(frozen=True)
@@ -63,13 +67,15 @@ class GnssConfig:
         A fix of the state at t_k is delivered at t_k + latency, s.
     """
 
-    position_noise_m: float = 0.5
-    position_bias_m: float = 2.0
-    position_bias_walk_m_per_sqrt_s: float = 0.05
-    velocity_noise_mps: float = 0.05
-    velocity_bias_walk_mps_per_sqrt_s: float = 0.002
-    rate_hz: float = 5.0
-    latency_s: float = 0.1
+    position_noise_m: float = setting(0.5, unit="m", ge=0.0, le=100.0, disperse=True)
+    position_bias_m: float = setting(2.0, unit="m", ge=0.0, le=1000.0, disperse=True)
+    position_bias_walk_m_per_sqrt_s: float = setting(0.05, unit="m/√s", ge=0.0, le=10.0,
+                                                     disperse=True)
+    velocity_noise_mps: float = setting(0.05, unit="m/s", ge=0.0, le=10.0, disperse=True)
+    velocity_bias_walk_mps_per_sqrt_s: float = setting(0.002, unit="m/s/√s", ge=0.0, le=1.0,
+                                                       disperse=True)
+    rate_hz: float = setting(5.0, unit="Hz", gt=0.0, le=100.0, disperse=True)
+    latency_s: float = setting(0.1, unit="s", ge=0.0, le=5.0, disperse=True)
 
 
 @dataclass(frozen=True)
@@ -88,10 +94,10 @@ class BaroConfig:
         Sample rate, Hz.
     """
 
-    noise_m: float = 0.3
-    bias_m: float = 1.0
-    drift_mps: float = 0.005
-    rate_hz: float = 25.0
+    noise_m: float = setting(0.3, unit="m", ge=0.0, le=100.0, disperse=True)
+    bias_m: float = setting(1.0, unit="m", ge=0.0, le=1000.0, disperse=True)
+    drift_mps: float = setting(0.005, unit="m/s", ge=0.0, le=1.0, disperse=True)
+    rate_hz: float = setting(25.0, unit="Hz", gt=0.0, le=200.0, disperse=True)
 
 
 @dataclass(frozen=True)
@@ -111,17 +117,18 @@ class HeadingConfig:
         Magnetometer sample rate, Hz.
     """
 
-    source: str = "magnetometer"
-    noise_deg: float = 1.0
-    bias_deg: float = 2.0
-    rate_hz: float = 10.0
+    source: str = setting("magnetometer", choices=HEADING_SOURCES)
+    noise_deg: float = setting(1.0, unit="deg", ge=0.0, le=90.0, disperse=True)
+    bias_deg: float = setting(2.0, unit="deg", ge=0.0, le=90.0, disperse=True)
+    rate_hz: float = setting(10.0, unit="Hz", gt=0.0, le=200.0, disperse=True)
 
 
 @dataclass(frozen=True)
 class SensorConfig:
     """All navigation sensors.  ``enabled`` False: the guidance reads the true state."""
 
-    enabled: bool = False
+    enabled: bool = setting(False, doc="navigation sensors on; false: the guidance reads "
+                            "the true state")
     gnss: GnssConfig = field(default_factory=GnssConfig)
     baro: BaroConfig = field(default_factory=BaroConfig)
     heading: HeadingConfig = field(default_factory=HeadingConfig)
@@ -144,7 +151,7 @@ class SensorConfig:
                         ("heading.rate_hz", h.rate_hz)):
             if not (v > 0.0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be positive, got {v!r}")
-        if h.source not in ("magnetometer", "gnss-course"):
+        if h.source not in HEADING_SOURCES:
             raise ValueError(f"heading.source must be 'magnetometer' or 'gnss-course', "
                              f"got {h.source!r}")
 

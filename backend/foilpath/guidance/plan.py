@@ -9,6 +9,8 @@ from enum import StrEnum
 
 import numpy as np
 
+from ..declare import setting
+
 
 class PlanKind(StrEnum):
     """What a :class:`Plan` is (its ``kind``; equal to the plain strings)."""
@@ -184,33 +186,35 @@ class PlannerConfig:
         (``homing.glide_landing_height``).
     """
 
-    n_per_curve: int = 50
-    fap_distance_m: float = 60 * 0.3048
-    fap_time_s: float = 0.0
-    z_r_m: float = 2 * 0.3048
-    k_m: float = 1e-3
-    k_cp: float = 1e-3
-    ftol_rel: float = 1e-6
-    ftol_abs_m: float = 0.05
-    max_evals: int = 250
-    max_total_evals: int = 2000
-    attempt_time_cap_s: float = 1.5
-    total_time_cap_s: float = 3.0
-    clearance_buffer_m: float = 5.0
-    circle_radius_m: float = 150 * 0.3048
-    max_curves: int = 3
-    high_wind_factor: float = 0.95
-    grouped_rate_constraints: bool = True
-    fap_aware_fallback: bool = False
-    high_wind_mode: str = "drift"
-    yaw_rate_margin: float = RATE_MARGIN
-    reach_rule: str = "fap"
-    best_effort: str = "closest"
-    drop_zone_guesses: bool = True
-    turn_dependent_speed: bool = False
-    downwind_excursion_gain: float = 0.0
-    downwind_excursion_min_m: float = 10.0
-    terrain_best_effort: bool = True
+    n_per_curve: int = setting(50, ge=5, le=500)
+    fap_distance_m: float = setting(60 * 0.3048, unit="m", ge=0.0, le=2000.0, disperse=True)
+    fap_time_s: float = setting(0.0, unit="s", ge=0.0, le=600.0, disperse=True)
+    z_r_m: float = setting(2 * 0.3048, unit="m", gt=0.0, le=100.0, disperse=True)
+    k_m: float = setting(1e-3, ge=0.0, le=10.0)
+    k_cp: float = setting(1e-3, ge=0.0, le=10.0)
+    ftol_rel: float = setting(1e-6, gt=0.0, lt=1.0)
+    ftol_abs_m: float = setting(0.05, unit="m", ge=0.0, le=100.0)
+    max_evals: int = setting(250, ge=10, le=100_000)
+    max_total_evals: int = setting(2000, ge=10, le=1_000_000)
+    attempt_time_cap_s: float = setting(1.5, unit="s", gt=0.0, le=60.0)
+    total_time_cap_s: float = setting(3.0, unit="s", gt=0.0, le=300.0)
+    clearance_buffer_m: float = setting(5.0, unit="m", ge=0.0, le=500.0, disperse=True)
+    circle_radius_m: float = setting(150 * 0.3048, unit="m", gt=1.0, le=5000.0, disperse=True)
+    max_curves: int = setting(3, ge=1, le=6)
+    high_wind_factor: float = setting(0.95, gt=0.1, lt=1.0, disperse=True)
+    grouped_rate_constraints: bool = setting(True)
+    fap_aware_fallback: bool = setting(False)
+    high_wind_mode: str = setting("drift", choices=HIGH_WIND_MODES)
+    yaw_rate_margin: float = setting(RATE_MARGIN, ge=1.0, lt=10.0, disperse=True)
+    reach_rule: str = setting("fap", choices=REACH_RULES)
+    best_effort: str = setting("closest", choices=BEST_EFFORT_RULES)
+    drop_zone_guesses: bool = setting(True)
+    turn_dependent_speed: bool = setting(False)
+    downwind_excursion_gain: float = setting(0.0, unit="m/(m/s)^2", ge=0.0, le=1000.0,
+                                             disperse=True)
+    downwind_excursion_min_m: float = setting(10.0, unit="m", gt=0.0, le=10_000.0,
+                                              disperse=True)
+    terrain_best_effort: bool = setting(True)
 
     def __post_init__(self) -> None:
         if not (1.0 <= self.yaw_rate_margin < 10.0):

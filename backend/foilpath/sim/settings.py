@@ -31,6 +31,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from ..declare import setting, settings_of
+
 PROFILES = ("foilpath", "paper")
 """The guidance profiles, the default first."""
 
@@ -109,22 +111,24 @@ class ReplanSettings:
         target back within reach).
     """
 
-    d_tol_m: float = 150 * 0.3048
-    d_0_m: float = 50 * 0.3048
-    replan_lead_s: float = 1.0
-    circle_retry_s: float = 5.0
-    min_replan_interval_s: float = 2.0
-    replan_min_altitude_m: float = 10.0
-    replan_period_s: float = 1.0
-    full_refresh_after_s: float = 3.0
-    periodic_stop_before_fap_s: float = 1.0
-    drift_switch_ratio: float = 1.1
-    plan_wind_filter_s: float = 0.0
-    approach_wind_filter_s: float = 0.0
-    keep_bezier: bool = False
-    dubins_refresh: bool = True
-    dubins_resume: bool = True
-    periodic_fallback: bool = True
+    d_tol_m: float = setting(150 * 0.3048, unit="m", ge=0.0, le=10_000.0, disperse=True)
+    d_0_m: float = setting(50 * 0.3048, unit="m", ge=0.0, le=10_000.0, disperse=True)
+    replan_lead_s: float = setting(1.0, unit="s", ge=0.0, le=30.0, disperse=True)
+    circle_retry_s: float = setting(5.0, unit="s", gt=0.0, le=600.0, disperse=True)
+    min_replan_interval_s: float = setting(2.0, unit="s", ge=0.0, le=600.0, disperse=True)
+    replan_min_altitude_m: float = setting(10.0, unit="m", ge=0.0, le=10_000.0,
+                                           disperse=True)
+    replan_period_s: float = setting(1.0, unit="s", ge=0.0, le=600.0, disperse=True)
+    full_refresh_after_s: float = setting(3.0, unit="s", ge=0.0, le=600.0, disperse=True)
+    periodic_stop_before_fap_s: float = setting(1.0, unit="s", ge=0.0, le=600.0,
+                                                disperse=True)
+    drift_switch_ratio: float = setting(1.1, ge=1.0, le=10.0, disperse=True)
+    plan_wind_filter_s: float = setting(0.0, unit="s", ge=0.0, le=600.0, disperse=True)
+    approach_wind_filter_s: float = setting(0.0, unit="s", ge=0.0, le=600.0, disperse=True)
+    keep_bezier: bool = setting(False)
+    dubins_refresh: bool = setting(True)
+    dubins_resume: bool = setting(True)
+    periodic_fallback: bool = setting(True)
 
 
 @dataclass(frozen=True)
@@ -183,17 +187,17 @@ class TrackingSettings:
         degrees.
     """
 
-    cross_track_lookahead_m: float = 5.0
-    cross_track_lookahead_s: float = 2.0
-    cross_track_filter_s: float = 0.5
-    cross_track_max_rad: float = 0.5
-    crab_compensation: bool = True
-    crab_filter_s: float = 1.0
-    crab_cross_limit: float = 0.95
-    align_height_m: float = 10.0
-    align_max_wind_mps: float = 3.0
-    align_dubins_height_m: float = 10.0
-    align_dubins_max_off_deg: float = 30.0
+    cross_track_lookahead_m: float = setting(5.0, unit="m", ge=0.0, le=10_000.0, disperse=True)
+    cross_track_lookahead_s: float = setting(2.0, unit="s", ge=0.0, le=60.0, disperse=True)
+    cross_track_filter_s: float = setting(0.5, unit="s", ge=0.0, le=60.0, disperse=True)
+    cross_track_max_rad: float = setting(0.5, unit="rad", ge=0.0, le=1.5, disperse=True)
+    crab_compensation: bool = setting(True)
+    crab_filter_s: float = setting(1.0, unit="s", ge=0.0, le=60.0, disperse=True)
+    crab_cross_limit: float = setting(0.95, gt=0.0, le=1.0, disperse=True)
+    align_height_m: float = setting(10.0, unit="m", ge=0.0, le=1000.0, disperse=True)
+    align_max_wind_mps: float = setting(3.0, unit="m/s", ge=0.0, le=100.0, disperse=True)
+    align_dubins_height_m: float = setting(10.0, unit="m", ge=0.0, le=1000.0, disperse=True)
+    align_dubins_max_off_deg: float = setting(30.0, unit="deg", ge=0.0, le=90.0, disperse=True)
 
 
 @dataclass(frozen=True)
@@ -208,8 +212,8 @@ class MPCSettings:
         Preturn t_pre: the desired yaw is read this far ahead, s (1.4 s).
     """
 
-    horizon_s: float = 2.5
-    preturn_s: float = 1.4
+    horizon_s: float = setting(2.5, unit="s", gt=0.0, le=30.0, explicit=True)
+    preturn_s: float = setting(1.4, unit="s", ge=0.0, le=30.0, disperse=True)
 
 
 @dataclass(frozen=True)
@@ -226,8 +230,10 @@ class FlareSettings:
         Symmetric brake deflection added by the flare, in (0, 1].
     """
 
-    height_m: float = 0.0
-    brake: float = 1.0
+    height_m: float = setting(0.0, unit="m", ge=0.0, le=100.0, disperse=True, doc=(
+        "flare (both brakes) at this sensed height above the ground, m; 0 (the default):"
+        " no flare (the paper)"))
+    brake: float = setting(1.0, gt=0.0, le=1.0, disperse=True)
 
 
 @dataclass(frozen=True)
@@ -306,19 +312,21 @@ class GlideSettings:
         docs/benchmarks.md).
     """
 
-    control: bool = True
-    max_brake: float = 1.0
-    reserve_m: float = 6.0
-    reserve_along_m: float = 14.0
-    reserve_max_m: float = 40.0
-    steering_priority: bool = True
-    energy_gain_per_m: float = 0.1
-    energy_deadband_m: float = 1.0
-    energy_max_brake: float = 0.5
-    homing_wind_ratio: float = 0.35
-    homing_margin: float = 0.25
-    homing_back: float = 0.1
-    homing_max_height_m: float = 0.0
+    control: bool = setting(True, doc=(
+        "glide-slope control with both brakes on the final approach (sim.settings."
+        "GlideSettings)"))
+    max_brake: float = setting(1.0, ge=0.0, le=1.0, disperse=True)
+    reserve_m: float = setting(6.0, unit="m", ge=0.0, le=100.0, disperse=True)
+    reserve_along_m: float = setting(14.0, unit="m", ge=0.0, le=500.0, disperse=True)
+    reserve_max_m: float = setting(40.0, unit="m", ge=0.0, le=100.0, disperse=True)
+    steering_priority: bool = setting(True)
+    energy_gain_per_m: float = setting(0.1, unit="1/m", ge=0.0, le=10.0, disperse=True)
+    energy_deadband_m: float = setting(1.0, unit="m", ge=0.0, le=100.0, disperse=True)
+    energy_max_brake: float = setting(0.5, ge=0.0, le=1.0, disperse=True)
+    homing_wind_ratio: float = setting(0.35, ge=0.0, le=5.0, disperse=True)
+    homing_margin: float = setting(0.25, ge=0.0, le=0.9, disperse=True)
+    homing_back: float = setting(0.1, ge=0.0, le=10.0, disperse=True)
+    homing_max_height_m: float = setting(0.0, unit="m", ge=0.0, le=10_000.0, disperse=True)
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
@@ -355,9 +363,12 @@ class GuidanceSettings:
     glide : GlideSettings
     """
 
-    method: str = "bezier"
-    profile: str = "foilpath"
-    baseline_period_s: float = 5.0
+    method: str = setting("bezier", choices=METHODS, explicit=True)
+    profile: str = setting("foilpath", choices=PROFILES, explicit=True, doc=(
+        "named defaults of these settings and of the planner's: 'foilpath' (the default "
+        "loop) or 'paper' (only what Fowler & Rogers Sec. II-III describe); explicit "
+        "fields override them (docs/guidance-profiles.md)"))
+    baseline_period_s: float = setting(5.0, unit="s", gt=0.0, le=600.0, disperse=True)
     replanning: ReplanSettings = field(default_factory=ReplanSettings)
     tracking: TrackingSettings = field(default_factory=TrackingSettings)
     mpc: MPCSettings = field(default_factory=MPCSettings)
@@ -373,9 +384,7 @@ class GuidanceSettings:
     @classmethod
     def flat_names(cls) -> tuple:
         """Every flat setting name (the scenario's ``guidance`` block)."""
-        top = ("method", "profile", "baseline_period_s")
-        return top + tuple(prefix + f.name for _, prefix, dc in _GROUPS
-                           for f in dataclasses.fields(dc))
+        return tuple(name for name, _ in flat_settings())
 
     @classmethod
     def from_flat(cls, **kw) -> GuidanceSettings:
@@ -404,6 +413,16 @@ class GuidanceSettings:
     def replace(self, **kw) -> GuidanceSettings:
         """A copy with flat-named settings changed (``g.replace(replan_period_s=0)``)."""
         return GuidanceSettings.from_flat(**{**self.flat(), **kw})
+
+
+def flat_settings() -> tuple:
+    """``(flat name, declaration)`` of every guidance setting in the scenario's flat
+    ``guidance`` block: the top-level fields of :class:`GuidanceSettings`, then each
+    group's with its prefix (``mpc_horizon_s`` is ``MPCSettings.horizon_s``), in
+    declaration order (:mod:`foilpath.declare`)."""
+    top = tuple((st.name, st) for st in settings_of(GuidanceSettings))
+    return top + tuple((prefix + st.name, st) for _, prefix, dc in _GROUPS
+                       for st in settings_of(dc))
 
 
 SHARED_PLANNER = {"turn_dependent_speed": True}
