@@ -15,14 +15,18 @@ only, never on which runs were flown before it or where.  Its two children are
 
 Order of the draws, per stream: ``wind`` (direction, then speed), ``vehicle`` (three
 normals: V_ss, V_z, k_yr), ``altitude``, ``position`` (per try: position, then heading),
-``estimator`` (noise fraction), ``sensing`` (the sensor settings given as ranges, GNSS,
-barometer then heading fields in their declared order; then the flare height and brake).
-A fixed value draws nothing.  ``sensing`` is the last stream spawned, so the other
-streams' draws are the same with or without it.
+``estimator`` (its settings given as ranges, in their declared order: the noise fraction),
+``sensing`` (the sensor settings given as ranges, GNSS, barometer then heading fields in
+their declared order; then the flare height and brake), ``settings`` (the
+``dispersions.guidance`` then ``dispersions.planner`` settings given as ranges, in their
+declared order).  A fixed value draws nothing.  Streams are only ever appended
+(``sensing``, then ``settings``), so the earlier streams' draws are the same with or
+without the later ones.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
@@ -30,20 +34,24 @@ from dataclasses import fields
 
 import numpy as np
 
+from ..declare import settings_of
+from ..environment.sensors import BaroConfig, GnssConfig, HeadingConfig
 from ..environment.terrain import Heightfield
 from ..guidance.fallback import altitude_margin
-from ..guidance.plan import GuidanceState
+from ..guidance.plan import GuidanceState, PlannerConfig
 from ..scenario import (
     Scenario,
+    estimator_settings,
     kinematics_of,
     mean_wind_of,
     parse_scenario,
     planner_config_of,
 )
+from ..sim.settings import FlareSettings, flat_settings
 from ..vehicle.parameters import KinematicParams
-from .spec import Campaign, DiscRegion, RectangleRegion, SquareRegion
+from .spec import Campaign, DiscRegion, RectangleRegion, SquareRegion, Uniform
 
-STREAMS = ("wind", "vehicle", "altitude", "position", "estimator", "sensing")
+STREAMS = ("wind", "vehicle", "altitude", "position", "estimator", "sensing", "settings")
 """Named per-run dispersion streams, in spawn order."""
 
 
@@ -126,6 +134,20 @@ def _vehicle(campaign: Campaign, rng: np.random.Generator) -> KinematicParams | 
     return KinematicParams(**vals)
 
 
+def _values(block, settings, rng: np.random.Generator) -> dict:
+    """The values a dispersion block gives, in the settings' declared order: a range is
+    drawn (a fixed one draws nothing), a single value kept, an absent one (None) left
+    out."""
+    out = {}
+    for st in settings:
+        v = getattr(block, st.name, None)  # a setting the block refuses is no field
+        if isinstance(v, Uniform):
+            out[st.name] = v.draw(rng)
+        elif v is not None:
+            out[st.name] = v
+    return out
+
+
 def _reference_heading(relative_to: str, n: float, e: float, target, wind_ne) -> float:
     if relative_to == "target":
         return math.atan2(target[1] - e, target[0] - n)
@@ -185,32 +207,32 @@ def make_run_scenario(campaign: Campaign, k: int, guidance: str | None = None) -
     else:
         kin = kinematics_of(base)
 
-    # estimator (stream "estimator")
+    # estimator (stream "estimator"): the block replaces the base's
     if d.estimator is not None:
-        de = d.estimator
-        doc["estimator"] = {"kind": de.kind, "window_s": de.window_s,
-                            "noise_fraction": de.noise_fraction.draw(gens["estimator"])}
-        if de.kind == "gnss-ls":
-            doc["estimator"].update(
-                fit_window_s=de.fit_window_s, sample_period_s=de.sample_period_s,
-                min_heading_spread_deg=de.min_heading_spread_deg,
-                outlier_sigma=de.outlier_sigma, airspeed_mps=de.airspeed_mps,
-                triangle_window_s=de.triangle_window_s)
+        doc["estimator"] = {"kind": d.estimator.kind,
+                            **_values(d.estimator, estimator_settings(), gens["estimator"])}
 
     # sensors, then the flare (stream "sensing")
     rng = gens["sensing"]
     if d.sensors is not None:
         sens = doc.setdefault("sensors", {})
         sens["enabled"] = d.sensors.enabled
-        for block in ("gnss", "baro", "heading"):
-            sub = getattr(d.sensors, block)
-            for name in type(sub).model_fields:
-                v = getattr(sub, name)
-                if v is not None:
-                    sens.setdefault(block, {})[name] = v if isinstance(v, str) else v.draw(rng)
+        for block, dc in (("gnss", GnssConfig), ("baro", BaroConfig),
+                          ("heading", HeadingConfig)):
+            drawn = _values(getattr(d.sensors, block), settings_of(dc), rng)
+            if drawn:
+                sens.setdefault(block, {}).update(drawn)
     if d.flare is not None:
-        doc["guidance"]["flare_height_m"] = d.flare.height_m.draw(rng)
-        doc["guidance"]["flare_brake"] = d.flare.brake.draw(rng)
+        drawn = _values(d.flare, settings_of(FlareSettings), rng)
+        doc["guidance"].update({f"flare_{k}": v for k, v in drawn.items()})
+
+    # any other dispersable guidance, then planner setting (stream "settings")
+    for block, settings in (("guidance", flat_settings()), ("planner", None)):
+        sub = getattr(d, block)
+        if sub is not None:
+            names = (settings_of(PlannerConfig) if settings is None
+                     else [dataclasses.replace(st, name=n) for n, st in settings])
+            doc[block].update(_values(sub, names, gens["settings"]))
 
     # hand-off: altitude (stream "altitude"), then position and heading (stream "position")
     hd = d.handoff

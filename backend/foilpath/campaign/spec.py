@@ -13,11 +13,15 @@ out keeps the base's value.  Sampling lives in :mod:`foilpath.campaign.dispersio
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
     Field,
+    TypeAdapter,
     ValidationError,
     ValidationInfo,
     create_model,
@@ -25,23 +29,26 @@ from pydantic import (
     model_validator,
 )
 
+from ..declare import Setting, settings_of
+from ..environment.estimator import ESTIMATOR_KINDS
+from ..environment.sensors import BaroConfig, GnssConfig, HeadingConfig
+from ..guidance.plan import PlannerConfig
 from ..scenario import (
     SCENARIO_DIR,
-    BaroSpec,
     FieldError,
-    GnssSpec,
     GustSpec,
-    HeadingSpec,
     Scenario,
     ScenarioError,
     _loc,
     _Model,
+    estimator_settings,
     max_time_message,
     read_json_file,
     reference_kinematics,
     resolve_terrain_file,
     validate_document,
 )
+from ..sim.settings import FlareSettings, flat_settings
 
 SCHEMA_VERSION = 1
 MAX_RUNS = 100_000
@@ -173,46 +180,126 @@ class WindDispersion(_Model):
         return self
 
 
-class EstimatorDispersion(_Model):
+class RangeSchema:
+    """JSON Schema of a dispersable setting's field: a number within the declared bounds
+    or a :class:`Uniform` range (``Annotated[Uniform, RangeSchema(setting)]``)."""
+
+    _KEYS = {"ge": "minimum", "gt": "exclusiveMinimum", "le": "maximum",
+             "lt": "exclusiveMaximum"}
+
+    def __init__(self, st: Setting):
+        self.setting = st
+
+    def __get_pydantic_json_schema__(self, core_schema, handler):
+        number = {"type": "number", **{self._KEYS[k]: v
+                                       for k, v in self.setting.bounds().items()}}
+        return {"anyOf": [number, handler(core_schema)]}
+
+
+@functools.cache
+def _scalar(st: Setting) -> TypeAdapter:
+    return TypeAdapter(Annotated[float, Field(**st.bounds())])
+
+
+def _is_range(v) -> bool:
+    return isinstance(v, dict) and ("min" in v or "max" in v)
+
+
+class _SettingsDispersion(_Model):
+    """Base of the dispersion blocks derived from declared settings
+    (:func:`dispersion_model`): a range is refused for a setting not declared
+    dispersable, and each end of a range must be a value the setting may take."""
+
+    _declared: typing.ClassVar[dict] = {}
+    _fixed_only: typing.ClassVar[frozenset] = frozenset()
+    _refused: typing.ClassVar[frozenset] = frozenset()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _dispersable(cls, data):
+        if isinstance(data, dict):
+            for name, v in data.items():
+                if name in cls._refused:
+                    raise FieldError(name, "not dispersable: set it in the base scenario "
+                                     "(docs/settings.md)")
+                if name in cls._fixed_only and _is_range(v):
+                    raise FieldError(name, "not dispersable: give one value, not a range "
+                                     "(docs/settings.md)")
+        return data
+
+    @model_validator(mode="after")
+    def _ends(self):
+        for name, st in self._declared.items():
+            u = getattr(self, name, None)
+            if not isinstance(u, Uniform):
+                continue
+            for end in (u.min, u.max):
+                try:
+                    _scalar(st).validate_python(end)
+                except ValidationError as exc:
+                    raise FieldError(name, f"{end:g}: {exc.errors()[0]['msg']}") from None
+        return self
+
+
+def dispersion_model(name: str, doc: str, settings, *, values: bool, fixed: bool = True,
+                     defaults: dict | None = None, extra: dict | None = None):
+    """A campaign dispersion block of declared settings (:mod:`foilpath.declare`).
+
+    Every dispersable setting is a number or a range ``{min, max}`` (a :class:`Uniform`,
+    drawn per run).  The others are, with ``fixed``, a single value of their own type
+    (a range for them is refused as not dispersable), and without ``fixed`` refused
+    altogether (set in the base scenario).  With ``values`` every field takes the
+    declared default (or ``defaults[name]``), else None (the base's value).
+    """
+    defaults = defaults or {}
+    fields_, declared, fixed_only, refused = {}, {}, set(), set()
+    for st in settings:
+        default = defaults.get(st.name, st.default) if values else None
+        kw = {**st.bounds(), "description": st.doc}
+        if st.disperse:
+            declared[st.name] = st
+            ann = Annotated[Uniform, RangeSchema(st)]
+            if default is not None:
+                default = Uniform(min=default, max=default)
+            fields_[st.name] = (ann if values else ann | None, Field(default,
+                                                                     description=st.doc))
+        elif fixed:
+            fixed_only.add(st.name)
+            ann = Literal[st.choices] if st.choices is not None else st.type
+            if st.nullable or not values:
+                ann = ann | None
+            fields_[st.name] = (ann, Field(default, **kw))
+        else:
+            refused.add(st.name)
+    fields_.update(extra or {})
+    model = create_model(name, __base__=_SettingsDispersion, __doc__=doc,
+                         __module__=__name__, **fields_)
+    model._declared, model._fixed_only, model._refused = (declared, frozenset(fixed_only),
+                                                          frozenset(refused))
+    return model
+
+
+EstimatorDispersion = dispersion_model(
+    "EstimatorDispersion",
     """Wind estimator of every run; ``noise_fraction`` may be a range (drawn per run).
 
     ``gnss-ls`` (the least-squares wind from GNSS, docs/sensing.md) takes
     ``fit_window_s``, ``sample_period_s``, ``min_heading_spread_deg``, ``outlier_sigma``,
-    ``triangle_window_s`` and ``airspeed_mps`` as in the scenario's ``estimator`` block."""
-
-    kind: Literal["true", "moving-average", "gnss-ls"] = "moving-average"
-    window_s: float = Field(4.0, gt=0.0, le=600.0)
-    noise_fraction: Uniform = Uniform(min=0.1, max=0.1)
-    fit_window_s: float = Field(30.0, gt=0.0, le=600.0)
-    sample_period_s: float = Field(0.2, gt=0.0, le=10.0)
-    min_heading_spread_deg: float = Field(120.0, gt=0.0, le=360.0)
-    outlier_sigma: float = Field(3.0, ge=0.0, le=100.0)
-    airspeed_mps: float | None = Field(None, gt=0.5, le=100.0)
-    triangle_window_s: float = Field(10.0, gt=0.0, le=600.0)
-
-    @field_validator("noise_fraction")
-    @classmethod
-    def _noise(cls, v):
-        if not (0.0 <= v.min and v.max <= 2.0):
-            raise ValueError("noise fractions must be in [0, 2]")
-        return v
+    ``triangle_window_s`` and ``airspeed_mps`` as in the scenario's ``estimator`` block.""",
+    estimator_settings(), values=True,
+    extra={"kind": (Literal[tuple(ESTIMATOR_KINDS)], "moving-average")})
 
 
-def _ranges_of(spec_model, name: str):
-    """A dispersion model with every field of ``spec_model`` as a :class:`Uniform` (or
-    a fixed choice for a text field), None meaning the base scenario's value."""
-    fields_ = {}
-    for f, info in spec_model.model_fields.items():
-        ann = info.annotation if info.annotation is not float else Uniform
-        fields_[f] = (ann | None, None)
-    return create_model(name, __base__=_Model, __doc__=(
-        f"Per-run values of the scenario's ``sensors.{name[:-10].lower()}`` fields: a "
-        "number, a range {min, max} (drawn per run) or absent (the base's)."), **fields_)
+def _sensor_dispersion(dc, block: str):
+    return dispersion_model(
+        f"{block.capitalize()}Dispersion",
+        f"Per-run values of the scenario's ``sensors.{block}`` fields: a number, a range "
+        "{min, max} (drawn per run) or absent (the base's).", settings_of(dc), values=False)
 
 
-GnssDispersion = _ranges_of(GnssSpec, "GnssDispersion")
-BaroDispersion = _ranges_of(BaroSpec, "BaroDispersion")
-HeadingDispersion = _ranges_of(HeadingSpec, "HeadingDispersion")
+GnssDispersion = _sensor_dispersion(GnssConfig, "gnss")
+BaroDispersion = _sensor_dispersion(BaroConfig, "baro")
+HeadingDispersion = _sensor_dispersion(HeadingConfig, "heading")
 
 
 class SensorsDispersion(_Model):
@@ -225,36 +312,30 @@ class SensorsDispersion(_Model):
     baro: BaroDispersion = BaroDispersion()
     heading: HeadingDispersion = HeadingDispersion()
 
-    @model_validator(mode="after")
-    def _in_range(self):
-        for block, spec in (("gnss", GnssSpec), ("baro", BaroSpec), ("heading", HeadingSpec)):
-            sub = getattr(self, block)
-            for name in type(sub).model_fields:
-                u = getattr(sub, name)
-                if not isinstance(u, Uniform):
-                    continue
-                for end in (u.min, u.max):
-                    try:
-                        spec.model_validate({name: end})
-                    except ValidationError as exc:
-                        raise FieldError(f"{block}.{name}", f"{end:g}: "
-                                         f"{exc.errors()[0]['msg']}") from None
-        return self
 
+FLARE_DISPERSION_HEIGHT_M = 6.0
+"""Flare height of a ``dispersions.flare`` block that gives none, m."""
 
-class FlareDispersion(_Model):
-    """The flare of every run: height (m above the ground) and brake, numbers or ranges."""
+FlareDispersion = dispersion_model(
+    "FlareDispersion",
+    "The flare of every run: height (m above the ground) and brake, numbers or ranges.",
+    settings_of(FlareSettings), values=True,
+    defaults={"height_m": FLARE_DISPERSION_HEIGHT_M})
 
-    height_m: Uniform = Uniform(min=6.0, max=6.0)
-    brake: Uniform = Uniform(min=1.0, max=1.0)
+GuidanceDispersion = dispersion_model(
+    "GuidanceDispersion",
+    "Per-run values of the base scenario's ``guidance`` settings declared dispersable "
+    "(docs/settings.md): a number, a range {min, max} drawn per run (stream "
+    "``settings``), or absent (the base's).",
+    [dataclasses.replace(st, name=flat) for flat, st in flat_settings()], values=False,
+    fixed=False)
 
-    @model_validator(mode="after")
-    def _in_range(self):
-        if not (0.0 <= self.height_m.min and self.height_m.max <= 100.0):
-            raise FieldError("height_m", "flare heights must be in [0, 100] m")
-        if not (0.0 < self.brake.min and self.brake.max <= 1.0):
-            raise FieldError("brake", "flare brakes must be in (0, 1]")
-        return self
+PlannerDispersion = dispersion_model(
+    "PlannerDispersion",
+    "Per-run values of the base scenario's ``planner`` settings declared dispersable "
+    "(docs/settings.md): a number, a range {min, max} drawn per run (stream "
+    "``settings``), or absent (the base's).",
+    settings_of(PlannerConfig), values=False, fixed=False)
 
 
 class VehicleDispersion(_Model):
@@ -278,6 +359,17 @@ class Dispersions(_Model):
     vehicle: VehicleDispersion | None = None
     sensors: SensorsDispersion | None = None
     flare: FlareDispersion | None = None
+    guidance: GuidanceDispersion | None = None
+    planner: PlannerDispersion | None = None
+
+    @model_validator(mode="after")
+    def _flare_once(self):
+        if self.flare is not None and self.guidance is not None:
+            for name in ("flare_height_m", "flare_brake"):
+                if getattr(self.guidance, name) is not None:
+                    raise FieldError(f"guidance.{name}", "give the flare once: in "
+                                     "'dispersions.flare' or in 'dispersions.guidance'")
+        return self
 
 
 class Campaign(_Model):
