@@ -86,10 +86,10 @@ class Setting:
             return " \\| ".join(f"`{c}`" for c in self.choices)
         if self.type is bool:
             return "true \\| false"
-        lo = (f"[{self.ge:g}" if self.ge is not None else
-              f"({self.gt:g}" if self.gt is not None else "(-∞")
-        hi = (f"{self.le:g}]" if self.le is not None else
-              f"{self.lt:g})" if self.lt is not None else "∞)")
+        lo = (f"[{_num(self.ge)}" if self.ge is not None else
+              f"({_num(self.gt)}" if self.gt is not None else "(-∞")
+        hi = (f"{_num(self.le)}]" if self.le is not None else
+              f"{_num(self.lt)})" if self.lt is not None else "∞)")
         return f"{lo}, {hi}"
 
     def check(self, value) -> str | None:
@@ -107,6 +107,11 @@ class Setting:
         if self.lt is not None and not value < self.lt:
             return f"must be < {self.lt:g}"
         return None
+
+
+def _num(v: float) -> str:
+    """A bound as people write it (1000000, not 1e+06)."""
+    return f"{int(v)}" if float(v).is_integer() and abs(v) < 1e12 else f"{v:g}"
 
 
 def setting(default, *, unit: str = "", doc: str = "", ge: float | None = None,
