@@ -5,8 +5,11 @@ plan is made, Fowler & Rogers Eqs. 13-14, Sec. II.D), :class:`TrackingSettings` 
 reference the MPC tracks: cross-track correction and crab compensation), :class:`MPCSettings`
 (Table 1's H_p and t_pre) and :class:`FlareSettings`.  The scenario file keeps one flat
 ``guidance`` block (docs/contracts.md); :meth:`GuidanceSettings.from_flat` and
-:meth:`GuidanceSettings.flat` map between the two, and a test keeps the flat names, the
-scenario's ``GuidanceSpec`` and these dataclasses in agreement.
+:meth:`GuidanceSettings.flat` map between the two (:func:`flat_settings`).  Each setting is
+declared once, on its field here (:func:`foilpath.declare.setting`: unit, file bounds,
+whether a campaign may disperse it; the text is its ``Attributes`` entry): the scenario's
+``GuidanceSpec``, the campaign's ``dispersions.guidance`` and docs/settings.md are built
+from these declarations (tests/test_settings_catalog.py).
 
 Profiles (:func:`profile_defaults`) are named sets of defaults for these settings and for
 :class:`~foilpath.guidance.plan.PlannerConfig`:
