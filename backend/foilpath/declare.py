@@ -92,22 +92,6 @@ class Setting:
               f"{_num(self.lt)})" if self.lt is not None else "∞)")
         return f"{lo}, {hi}"
 
-    def check(self, value) -> str | None:
-        """Why ``value`` is outside the declared bounds or choices (None if it is not)."""
-        if value is None:
-            return None if self.nullable else "may not be null"
-        if self.choices is not None:
-            return None if value in self.choices else f"must be one of {list(self.choices)}"
-        if self.ge is not None and not value >= self.ge:
-            return f"must be >= {self.ge:g}"
-        if self.gt is not None and not value > self.gt:
-            return f"must be > {self.gt:g}"
-        if self.le is not None and not value <= self.le:
-            return f"must be <= {self.le:g}"
-        if self.lt is not None and not value < self.lt:
-            return f"must be < {self.lt:g}"
-        return None
-
 
 def _num(v: float) -> str:
     """A bound as people write it (1000000, not 1e+06)."""
@@ -186,11 +170,3 @@ def settings_of(dc: type) -> tuple[Setting, ...]:
         out.append(Setting(name=f.name, type=tp, nullable=nullable, default=f.default,
                            **meta))
     return tuple(out)
-
-
-def setting_of(dc: type, name: str) -> Setting:
-    """The declared setting ``name`` of ``dc``."""
-    for s in settings_of(dc):
-        if s.name == name:
-            return s
-    raise KeyError(f"{dc.__name__} declares no setting {name!r}")

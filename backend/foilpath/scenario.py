@@ -7,6 +7,10 @@ objects (terrain relative to the target's ground, kinematic parameters, planner
 configuration) after the terrain-aware checks (target or hand-off off the grid, hand-off
 below the ground).
 
+The ``planner``, ``guidance``, ``estimator`` and ``sensors`` blocks are built from the
+settings declared on the core's dataclasses (:mod:`foilpath.declare`,
+:func:`settings_model`; docs/settings.md lists them).
+
 This module and ``foilpath.io`` are the only places that know about files; the numerical
 packages never import them.
 """
