@@ -32,7 +32,7 @@ from . import native
 from .fallback import altitude_margin, circle_fallback, dubins_fallback, into_wind_fallback
 from .fap_reach import REACH_SLACK_M, FapReach, fap_reach
 from .high_wind import continuation_hint, drift_plan
-from .plan import FAP_MIN_M, Attempt, GuidanceState, Plan, PlannerConfig, PlanPath
+from .plan import FAP_MIN_M, Attempt, GuidanceState, Plan, PlanKind, PlannerConfig, PlanPath
 
 N_FINAL_APPROACH = 10
 """Samples on the straight final approach FAP → target."""
@@ -506,7 +506,7 @@ def _bezier_plan(prob: PlanningProblem, ev: _Evaluator, x: np.ndarray) -> Plan:
 def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
          config: PlannerConfig | None = None, terrain: Heightfield | None = None,
          previous: Plan | None = None, quick: bool = False,
-         use_native: bool | None = None, approach_wind_ne=None,
+         use_native: bool | None = None, approach_wind_ne=None, reserve_m: float = 0.0,
          _replay: dict | None = None) -> Plan | None:
     """Plan a terminal-guidance path (Fowler & Rogers 2014, Fig. 8).
 
@@ -537,6 +537,12 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     approach_wind_ne : array_like (2,), optional
         The final approach is laid into this wind's direction (m/s) instead of
         ``wind_ne``'s (:func:`make_problem`).
+    reserve_m : float
+        Energy reserve, m (``sim.settings.GlideSettings.reserve_height_m``): the Bézier
+        plan is made from this much lower and arrives that much high, for the glide
+        control to spend on the final approach (its path's altitudes are the ones flown,
+        ``extras["energy_reserve_m"]`` says how much).  When no Bézier plan exists from the
+        lower state, the answer is the plan from ``state`` itself.  0: none.
     _replay : dict, optional
         Internal: the rejected attempts of the first pass that the downwind bound never
         touched, for the second pass without it (see Notes).
@@ -565,6 +571,9 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     evaluation cap is the same or it stopped before its cap and did not time out.  The
     answer is the one the second pass would give running every attempt.
     """
+    if reserve_m > 0.0:
+        return _plan_with_reserve(state, target_ne, wind_ne, params, config, terrain,
+                                  previous, quick, use_native, approach_wind_ne, reserve_m)
     cfg = config or PlannerConfig()
     warmup()
     t_start = time.perf_counter()
@@ -601,6 +610,27 @@ def plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
     fb, why = _fallback(state, prob, wind_ne, terrain, checks)
     return run.finish(fb, t_start, altitude_margin_m=checks.margin(),
                       timed_out=run.timed_out or fb.timed_out, reason=why)
+
+
+def _plan_with_reserve(state, target_ne, wind_ne, params, config, terrain, previous, quick,
+                       use_native, approach_wind_ne, reserve_m: float) -> Plan | None:
+    """:func:`plan` with an energy reserve of ``reserve_m`` (m): from that much lower
+    (at least 0.1 m up), the Bézier plan shifted back up; otherwise the plan from
+    ``state``.  The solve time counts both calls."""
+    t_call = time.perf_counter()
+    kw = dict(previous=previous, quick=quick, use_native=use_native,
+              approach_wind_ne=approach_wind_ne)
+    low = dataclasses.replace(state, altitude_m=max(state.altitude_m - reserve_m, 0.1))
+    p = plan(low, target_ne, wind_ne, params, config, terrain, **kw)
+    if p is not None and p.kind == PlanKind.BEZIER:
+        shift = state.altitude_m - low.altitude_m
+        return dataclasses.replace(p, path=dataclasses.replace(
+            p.path, altitude_m=np.asarray(p.path.altitude_m) + shift),
+            solve_time_s=time.perf_counter() - t_call,
+            extras={**p.extras, "energy_reserve_m": shift})
+    p = plan(state, target_ne, wind_ne, params, config, terrain, **kw)
+    return None if p is None else dataclasses.replace(
+        p, solve_time_s=time.perf_counter() - t_call)
 
 
 class _MarginChecks:

@@ -234,33 +234,17 @@ class Flight:
             t_call = time.perf_counter()
             kin = fs.kinematics
             app = (tuple(self.s.wind_app) if self.a_app < 1.0 else None)
+            # the energy reserve: the Bézier plan arrives that much high, for the glide
+            # control to spend on the final approach (GlideSettings)
             reserve = (self.g.glide.reserve_height_m(kin.v_ss_mps, kin.v_z_mps,
                                                      math.hypot(*w_plan))
                        if self.polar is not None else 0.0)
-            if reserve > 0.0:
-                # plan from `reserve` lower: the Bézier plan arrives that much high, for
-                # the glide control to spend on the final approach (GlideSettings)
-                low = dataclasses.replace(state, altitude_m=max(state.altitude_m - reserve,
-                                                                0.1))
-                p = bezier_plan(low, self.target, w_plan, fs.kinematics, fs.planner,
-                                fs.terrain, previous=previous, quick=quick,
-                                approach_wind_ne=app)
-                if p is not None and p.kind == PlanKind.BEZIER:
-                    shift = state.altitude_m - low.altitude_m
-                    p = dataclasses.replace(p, path=dataclasses.replace(
-                        p.path, altitude_m=np.asarray(p.path.altitude_m) + shift),
-                        solve_time_s=time.perf_counter() - t_call,
-                        extras={**p.extras, "energy_reserve_m": shift})
-                    self.solve_times.append(p.solve_time_s)
-                    return p
-                # no Bézier plan with the reserve: plan from the true state
-            p = bezier_plan(state, self.target, w_plan, fs.kinematics, fs.planner, fs.terrain,
-                            previous=previous, quick=quick, approach_wind_ne=app)
+            p = bezier_plan(state, self.target, w_plan, kin, fs.planner, fs.terrain,
+                            previous=previous, quick=quick, approach_wind_ne=app,
+                            reserve_m=reserve)
             if p is None:
                 self.solve_times.append(time.perf_counter() - t_call)
                 return None
-            if reserve > 0.0:
-                p = dataclasses.replace(p, solve_time_s=time.perf_counter() - t_call)
         self.solve_times.append(p.solve_time_s)
         return p
 
