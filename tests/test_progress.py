@@ -38,4 +38,4 @@ def test_no_benchmark_or_command_draws_its_own_bar():
             continue
         if re.search(r"\btqdm\(", p.read_text()):
             offenders.append(str(p.relative_to(ROOT)))
-    assert offenders in ([], ["backend/foilpath/reach/cli.py"]), offenders
+    assert offenders == [], offenders

@@ -42,6 +42,9 @@ class LineProgress:
             print(f"{self.desc}: {self.n}/{self.total} {self.unit}s{extra}", file=self.stream,
                   flush=True)
 
+    def refresh(self) -> None:
+        pass
+
     def close(self) -> None:
         pass
 

@@ -16,6 +16,7 @@ import sys
 import threading
 from pathlib import Path
 
+from ..progress import progress_bar
 from .grid import DEFAULT_GRID, DEFAULT_HEADINGS, ReachError
 
 
@@ -153,9 +154,8 @@ def cmd_reach(args) -> int:
         return 2
     executor = make_executor(args.executor, workers, args.scheduler)
     bar = None
-    if not args.no_progress and sys.stderr.isatty():
-        from tqdm import tqdm
-        bar = tqdm(total=0, file=sys.stderr, unit="plan", desc=f"reach {setup.scenario.name}")
+    if not args.no_progress and sys.stderr.isatty():  # plans, then flights: a bar only
+        bar = progress_bar(0, sys.stderr, f"reach {setup.scenario.name}", unit="plan")
 
     def progress(done: int, total: int) -> None:
         if bar is not None:
