@@ -33,6 +33,7 @@ from foilpath.io.terrains import BUILTIN_NAMES
 from foilpath.scenario import SCENARIO_DIR, embedded_scenarios
 
 from . import docs_models as dm
+from . import vocabulary
 from .campaigns import Campaigns, cancel_and_wait
 from .exports import ExportError, export
 from .models import (
@@ -299,6 +300,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         foilpath, "__version__") else "0.1.0", lifespan=lifespan,
         description="Mission planning for autonomous parafoil airdrop (docs/api.md).")
     app.state.service = svc
+    app.include_router(vocabulary.router)
     version = app.version
 
     # ---------------------------------------------------------------- errors
