@@ -17,6 +17,7 @@ import time
 
 import viser
 
+from .replay import ReplayRenderer
 from .session import Session, ViewerConfig
 
 MAX_UPLOAD_ENV = "FOILPATH_VIEWER_MAX_UPLOAD_MB"
@@ -68,6 +69,8 @@ class ViewerApp:
                                 f"(viser moved to {got})")
         self.host, self.port = host, self.server.get_port()
         self.sessions: dict[int, Session] = {}
+        self.renderer = ReplayRenderer()
+        """One private viser server for every tab's HTML replays (started on first use)."""
         self._lock = threading.Lock()
         self.server.gui.configure_theme(control_layout="floating", control_width="large",
                                         dark_mode=False, show_share_button=False,
@@ -82,7 +85,7 @@ class ViewerApp:
         return f"http://{host}:{self.port}/"
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        session = Session(client, self.config)
+        session = Session(client, self.config, self.renderer)
         with self._lock:
             self.sessions[client.client_id] = session
         session.start()
@@ -99,6 +102,7 @@ class ViewerApp:
             self.sessions.clear()
         for s in sessions:
             s.close()
+        self.renderer.close()
         self.server.stop()
 
 

@@ -218,6 +218,11 @@ class FoilpathClient:
     def scenario_schema(self) -> dict:
         return self._json("GET", "/v1/schema/scenario")
 
+    def vocabulary(self) -> dict:
+        """``GET /v1/vocabulary``: plan, fallback and estimator kinds, gust models,
+        profiles and the default campaign dispersions."""
+        return self._json("GET", "/v1/vocabulary")
+
     def samples(self) -> list[dict]:
         return list(self._json("GET", "/v1/samples")["samples"])
 

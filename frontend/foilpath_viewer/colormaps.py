@@ -110,21 +110,17 @@ KIND_STYLES = {
 }
 UNKNOWN_KIND = KindStyle((200, 200, 200), True, "other (grey, dashed)")
 
-FALLBACK_KINDS = frozenset({"circle", "dubins"})
-"""Plan kinds that are fallbacks: no Bézier path was found (the service's contract,
-docs/contracts.md; ``foilpath.sim.results.FALLBACK_KINDS``).  The drift and homing
-approaches and the baseline spiral are approaches of their own, not fallbacks."""
-
 KIND_TITLES = {"drift": "high-wind drift approach", "homing": "homing approach",
                "spiral": "baseline spiral"}
 """How a plan of a kind that is neither Bézier nor a fallback is named."""
 
 
-def kind_title(kind: str, n_curves: int = 0) -> str:
-    """``bezier N_C=2``, ``dubins (fallback)``, ``homing approach``."""
+def kind_title(kind: str, n_curves: int = 0, fallback: bool = False) -> str:
+    """``bezier N_C=2``, ``dubins (fallback)``, ``homing approach``; ``fallback``: the
+    kind is one of the service's fallback kinds (``GET /v1/vocabulary``)."""
     if kind == "bezier":
         return f"bezier N_C={n_curves}"
-    if kind in FALLBACK_KINDS:
+    if fallback:
         return f"{kind} (fallback)"
     return KIND_TITLES.get(kind, kind)
 

@@ -2,11 +2,13 @@
 ``server.scene`` for the HTML replay).
 
 Scene-node names are the layer names (``/terrain/...``, ``/drop/...``, ``/plan/...``,
-``/flight/...``, ``/campaign/...``); drawing a layer again replaces it.  Geometry is
-world metres (``frames``); lines are drawn with screen-space thickness so they stay
-visible on a kilometre-size drop zone; markers (activation beads, impacts, control
-points) are one batched sphere mesh each, positioned in float32 about a local origin (no
-point clouds: viser's default float16 has 4 m steps at 4 km from the origin).
+``/flight/...``, ``/replans/...``, ``/campaign/...``, ``/reach/...``); drawing a layer
+again replaces it.  Labels of nearby points are fanned out on leader lines
+(:func:`leader_label`).  Geometry is world metres (``frames``); lines are drawn with
+screen-space thickness so they stay visible on a kilometre-size drop zone; markers
+(activation beads, impacts, control points) are one batched sphere mesh each, positioned
+in float32 about a local origin (no point clouds: viser's default float16 has 4 m steps
+at 4 km from the origin).
 """
 
 from __future__ import annotations
@@ -287,17 +289,54 @@ def _length_text(m: float) -> str:
     return f"{m / 1000:g} km" if m >= 1000 else f"{m:g} m"
 
 
+# --- labels ----------------------------------------------------------------------------
+STALE_RGB = (150, 150, 150)
+"""Colour of a plan or flight drawn for inputs that have changed since."""
+LEADER_RGB = (235, 235, 235)
+
+
+def leader_label(scene, name: str, text: str, at, offset, *, scene_height_m: float | None = None,
+                 font_screen_scale: float = 1.0) -> None:
+    """A label ``offset`` (world m) away from the point ``at``, joined to it by a thin
+    leader line, anchored on the side it leans to (so labels of nearby points fan out
+    instead of piling up).  ``scene_height_m``: a lesser label, sized in the scene (it
+    shrinks away as the camera backs off) instead of on the screen."""
+    at = np.asarray(at, dtype=float)
+    end = at + np.asarray(offset, dtype=float)
+    dx = float(offset[0])
+    anchor = ("center-left" if dx > 1e-9 else "center-right" if dx < -1e-9
+              else "bottom-center")
+    scene.add_line_segments(f"{name}/leader", np.array([[at, end]], dtype=np.float32),
+                            LEADER_RGB, thickness=1.0, thickness_units="screen")
+    if scene_height_m is None:
+        scene.add_label(f"{name}/text", text, position=tuple(end), anchor=anchor,
+                        font_screen_scale=font_screen_scale)
+    else:
+        scene.add_label(f"{name}/text", text, position=tuple(end), anchor=anchor,
+                        font_size_mode="scene", font_scene_height=scene_height_m)
+
+
+def _side(from_pt, to_pt, fallback=(1.0, -0.4)) -> np.ndarray:
+    """Unit horizontal direction from ``from_pt`` to ``to_pt`` (world), or ``fallback``."""
+    v = np.asarray(to_pt, dtype=float)[:2] - np.asarray(from_pt, dtype=float)[:2]
+    n = float(np.hypot(*v))
+    if n < 1e-6:
+        v, n = np.asarray(fallback, dtype=float), float(np.hypot(*fallback))
+    return np.array([v[0] / n, v[1] / n, 0.0])
+
+
 # --- the drop --------------------------------------------------------------------------
 def draw_drop(scene, view: View, target, handoff, heading_deg: float, wind_from_deg: float,
-              wind_text: str, fap=None, handoff_ground_m: float | None = None) -> None:
-    """Target, hand-off (with its heading and a stem down to the ground under it), the
-    wind arrow and the FAP (world m)."""
+              wind_text: str, handoff_ground_m: float | None = None) -> None:
+    """Target, hand-off (with its heading and a stem down to the ground under it) and the
+    wind arrow (world m).  The final-approach point is the plan's (``draw_plan``): before
+    a plan there is none to show."""
     r = view.marker_m
     target = np.asarray(target, dtype=float)
     handoff = np.asarray(handoff, dtype=float)
     scene.add_icosphere("/drop/target", radius=r, color=(255, 40, 40), position=tuple(target))
-    scene.add_label("/drop/target/label", "target", position=(0.0, 0.0, 2 * r),
-                    anchor="bottom-center")
+    leader_label(scene, "/drop/labels/target", "target", target + [0, 0, r],
+                 (0.0, 0.0, 3.0 * r))
     # Target ground ring (visible from afar).
     ring = np.asarray([[a, b] for a, b in zip(_ring(target, 3 * r)[:-1],
                                               _ring(target, 3 * r)[1:])], dtype=np.float32)
@@ -320,7 +359,8 @@ def draw_drop(scene, view: View, target, handoff, heading_deg: float, wind_from_
                                      dtype=np.float32), (40, 220, 255), thickness=1.0,
                             thickness_units="screen")
     # The arrow points at the target from upwind, stopping short of it so it hides
-    # neither the target nor the final approach.
+    # neither the target nor the final approach; its label sits at its tail, far from
+    # the target's and the FAP's.
     a = math.radians(wind_from_deg)
     upwind = np.array([math.sin(a), math.cos(a), 0.0])
     wind_tip = target + upwind * 0.14 * view.size_m + np.array([0.0, 0.0, 4 * r])
@@ -329,12 +369,6 @@ def draw_drop(scene, view: View, target, handoff, heading_deg: float, wind_from_
                      shaft_radius=0.35 * r, head_radius=1.1 * r, head_length=3.0 * r)
     scene.add_label("/drop/wind/label", wind_text, position=tuple(arrow[0, 0]),
                     anchor="bottom-center")
-    if fap is not None:
-        fap = np.asarray(fap, dtype=float)
-        scene.add_icosphere("/drop/fap", radius=0.7 * r, color=(255, 200, 0),
-                            position=tuple(fap + np.array([0.0, 0.0, 0.5 * r])))
-        scene.add_label("/drop/fap/label", "FAP", position=(0.0, 0.0, -1.0 * r),
-                        anchor="top-center")
 
 
 def _ring(center, radius, n: int = 48) -> np.ndarray:
@@ -344,13 +378,17 @@ def _ring(center, radius, n: int = 48) -> np.ndarray:
 
 
 # --- plans and flights -----------------------------------------------------------------
-def draw_plan(scene, layer: PlanLayer, view: View, name: str = "/plan") -> None:
-    """The planned path, its Bézier control points and its FAP."""
-    add_polyline(scene, Polyline(f"{name}/path", layer.path.points, layer.path.color,
+def draw_plan(scene, layer: PlanLayer, view: View, name: str = "/plan",
+              stale: bool = False, target=None) -> None:
+    """The planned path, its Bézier control points and its final-approach point (the
+    service's, from the plan); ``stale``: grey, with a note that the inputs changed."""
+    color = STALE_RGB if stale else layer.path.color
+    add_polyline(scene, Polyline(f"{name}/path", layer.path.points, color,
                                  layer.path.dashed), width_px=4.0)
+    r = view.marker_m
     if len(layer.control_points):
         add_spheres(scene, f"{name}/control_points", layer.control_points,
-                    (255, 255, 255), 0.35 * view.marker_m, view.center)
+                    STALE_RGB if stale else (255, 255, 255), 0.35 * r, view.center)
         # Control polygon of each curve (4 points each).
         cps = layer.control_points.reshape(-1, 4, 3)
         seg = np.concatenate([np.stack([c[:-1], c[1:]], axis=1) for c in cps])
@@ -359,8 +397,22 @@ def draw_plan(scene, layer: PlanLayer, view: View, name: str = "/plan") -> None:
     else:
         scene.remove_by_name(f"{name}/control_points")
         scene.remove_by_name(f"{name}/control_polygon")
-    scene.add_icosphere(f"{name}/fap", radius=0.7 * view.marker_m, color=(255, 200, 0),
-                        position=tuple(layer.fap + np.array([0, 0, 0.5 * view.marker_m])))
+    if layer.fap_local is not None and np.all(np.isfinite(layer.fap)):
+        fap = layer.fap + np.array([0, 0, 0.5 * r])
+        scene.add_icosphere(f"{name}/fap", radius=0.7 * r,
+                            color=STALE_RGB if stale else (255, 200, 0), position=tuple(fap))
+        away = _side(target if target is not None else view.center, fap)
+        leader_label(scene, f"{name}/labels/fap", "FAP", fap, away * 5 * r + [0, 0, r])
+    else:
+        scene.remove_by_name(f"{name}/fap")
+        scene.remove_by_name(f"{name}/labels/fap")
+    if stale:
+        pts = layer.path.points
+        mid = pts[len(pts) // 2] if len(pts) else view.center
+        leader_label(scene, f"{name}/labels/stale", "plan: inputs changed — Plan again",
+                     mid, (0.0, 0.0, 4 * r))
+    else:
+        scene.remove_by_name(f"{name}/labels/stale")
 
 
 
@@ -408,28 +460,23 @@ def draw_glyph(scene, scale: float, name: str = "/flight/glyph"):
     return frame
 
 
-def draw_flight(scene, fl: FlightLayers, view: View, glyph_scale: float) -> object:
-    """Flown path, every plan in its colour with its activation marker, the impact and
-    the landing heading; returns the glyph's frame handle."""
-    for fp in fl.plans:
-        add_polyline(scene, fp.layer.path, width_px=1.0)
-    add_polyline(scene, Polyline("/flight/track", fl.track, (15, 15, 15)), width_px=4.5)
-    if fl.plans:
-        markers = np.array([fp.marker for fp in fl.plans])
-        colors = np.array([fp.layer.path.color for fp in fl.plans], dtype=np.uint8)
-        add_spheres(scene, "/flight/activations", markers, colors, 0.22 * view.marker_m,
-                    view.center)
-        for fp in fl.plans:
-            if fp.reason in LABELLED_REASONS or fp.index == 0:
-                scene.add_label(f"/flight/plans/{fp.index:03d}/label",
-                                f"{fp.active_t_s:.0f} s {fp.reason}: {fp.layer.title}",
-                                position=tuple(fp.marker), anchor="bottom-left",
-                                font_screen_scale=0.85)
+def draw_flight(scene, fl: FlightLayers, view: View, glyph_scale: float,
+                stale: bool = False) -> object:
+    """Flown path, the impact with its miss and the landing heading, and the glyph;
+    returns the glyph's frame handle.  The plans of the flight are the ``replans`` layer
+    (:func:`draw_replans`).  ``stale``: grey, with a note that the inputs changed."""
+    add_polyline(scene, Polyline("/flight/track", fl.track, STALE_RGB if stale
+                                 else (15, 15, 15)), width_px=4.5)
     r = view.marker_m
-    scene.add_icosphere("/flight/impact", radius=0.8 * r, color=(255, 255, 0),
+    scene.add_icosphere("/flight/impact", radius=0.8 * r,
+                        color=STALE_RGB if stale else (255, 255, 0),
                         position=tuple(fl.impact + np.array([0, 0, 0.5 * r])))
-    scene.add_label("/flight/impact/label", f"impact, miss {fl.miss_distance_m:.1f} m",
-                    position=(0.0, 0.0, 1.5 * r), anchor="top-left")
+    if np.all(np.isfinite(fl.impact)):
+        away = _side(fl.target, fl.impact, fallback=(0.7, -0.7))
+        text = (f"impact, miss {fl.miss_distance_m:.1f} m"
+                + (" — inputs changed: Fly again" if stale else ""))
+        leader_label(scene, "/flight/labels/impact", text, fl.impact + [0, 0, r],
+                     away * 6 * r + [0, 0, 2 * r])
     if fl.t_s.size >= 2:
         # Landing heading arrow at the impact (the glyph's heading at contact).
         v = fl.track[-1] - fl.track[-2]
@@ -444,33 +491,75 @@ def draw_flight(scene, fl: FlightLayers, view: View, glyph_scale: float) -> obje
     return draw_glyph(scene, glyph_scale)
 
 
+REPLANS_MODES = ("active at playback time", "all replans")
+
+
+def draw_replans(scene, fl: FlightLayers, view: View, mode: str, active: int | None,
+                 stale: bool = False) -> None:
+    """The flight's plans: a bead where each became active and the plan active at the
+    playback time drawn thick (:func:`draw_active_replan`); with ``mode`` "all replans"
+    every plan's path too, labelled (scene-sized: lesser labels fade with distance)
+    when it was not a periodic refresh."""
+    scene.remove_by_name("/replans")
+    if not fl.plans:
+        return
+    markers = np.array([fp.marker for fp in fl.plans])
+    colors = np.array([STALE_RGB if stale else fp.layer.path.color for fp in fl.plans],
+                      dtype=np.uint8)
+    add_spheres(scene, "/replans/activations", markers, colors, 0.22 * view.marker_m,
+                view.center)
+    if mode == REPLANS_MODES[1]:
+        r = view.marker_m
+        for fp in fl.plans:
+            add_polyline(scene, Polyline(fp.layer.path.name, fp.layer.path.points,
+                                         STALE_RGB if stale else fp.layer.path.color,
+                                         fp.layer.path.dashed), width_px=1.0)
+            if fp.reason in LABELLED_REASONS or fp.index == 0:
+                leader_label(scene, f"{fp.layer.path.name}/label",
+                             f"{fp.active_t_s:.0f} s {fp.reason}: {fp.layer.title}",
+                             fp.marker, (2 * r, 0.0, 2 * r), scene_height_m=1.4 * r)
+    draw_active_replan(scene, fl, view, active, stale)
+
+
+def draw_active_replan(scene, fl: FlightLayers, view: View, i: int | None,
+                       stale: bool = False) -> None:
+    """The plan active at the playback time, thick, with its label (``/replans/active``)."""
+    if i is None or not fl.plans:
+        scene.remove_by_name("/replans/active")
+        return
+    fp = fl.plans[i]
+    add_polyline(scene, Polyline("/replans/active/path", fp.layer.path.points,
+                                 STALE_RGB if stale else fp.layer.path.color,
+                                 fp.layer.path.dashed), width_px=6.0)
+    r = view.marker_m
+    leader_label(scene, "/replans/active/label",
+                 f"plan #{fp.index} {fp.reason}: {fp.layer.title} (from {fp.active_t_s:.0f} s)",
+                 fp.marker, (-3 * r, 0.0, 3 * r), font_screen_scale=0.85)
+
+
 def set_pose(frame, fl: FlightLayers, t: float) -> None:
     p, q = fl.pose_at(t)
     frame.position = tuple(float(v) for v in p)
     frame.wxyz = tuple(float(v) for v in q)
 
 
-def highlight_plan(scene, fl: FlightLayers, t: float) -> None:
-    """Draw the plan active at ``t`` thick (``/flight/active_plan``)."""
-    i = fl.active_plan(t)
-    if i is None:
-        return
-    fp = fl.plans[i]
-    add_polyline(scene, Polyline("/flight/active_plan", fp.layer.path.points,
-                                 fp.layer.path.color, fp.layer.path.dashed), width_px=6.0)
-
-
 # --- campaigns -------------------------------------------------------------------------
 def draw_campaign(scene, cl: CampaignLayers, view: View) -> None:
+    """Impacts coloured by miss and the CEP circles, their labels on opposite sides (CEP50
+    to the north-east, CEP90 to the south-west) so they never overlap."""
     if len(cl.impacts):
         add_spheres(scene, "/campaign/impacts", cl.impacts, cl.colors, 0.55 * view.marker_m,
                     view.center)
     for c in cl.circles:
         add_polyline(scene, c, width_px=3.0)
-        label = "CEP50" if c.name.endswith("cep50") else "CEP90"
-        radius = cl.cep50_m if label == "CEP50" else cl.cep90_m
-        scene.add_label(f"{c.name}/label", f"{label} {radius:.1f} m",
-                        position=tuple(c.points[len(c.points) // 8]), anchor="bottom-left")
+        is50 = c.name.endswith("cep50")
+        label, radius = ("CEP50", cl.cep50_m) if is50 else ("CEP90", cl.cep90_m)
+        k = len(c.points) // 8 if is50 else 5 * len(c.points) // 8
+        at = np.asarray(c.points[k], dtype=float)
+        out = _side(cl.target, at)
+        leader_label(scene, f"{c.name}/label", f"{label} {radius:.1f} m", at,
+                     out * 2 * view.marker_m)
+
 
 
 # --- reach maps ------------------------------------------------------------------------

@@ -4,7 +4,9 @@
 estimator, seed) and keeps every other section of a loaded scenario file untouched
 (planner, guidance, vehicle, wind profile, simulation limits), so loading a file and
 saving it again gives the same file back.  Validation is the service's: these helpers
-only build the documents (docs/contracts.md, docs/campaigns.md).
+only build the documents (docs/contracts.md, docs/campaigns.md).  The words the fields
+take (gust models, estimator kinds) and the campaign's default dispersions come from the
+service (``vocabulary``), never from a copy kept here.
 """
 
 from __future__ import annotations
@@ -13,12 +15,7 @@ import copy
 import math
 from dataclasses import dataclass, field, replace
 
-GUST_MODELS = ("none", "dryden", "paper")
-GUST_INTENSITIES = ("light", "moderate", "severe")
-ESTIMATORS = ("true", "moving-average")
-DEFAULT_FAP_DISTANCE_M = 60 * 0.3048
-"""The planner's default final-approach-point distance (``PlannerConfig.fap_distance_m``,
-60 ft); a loaded scenario's ``planner.fap_distance_m`` overrides it."""
+from .units import ft_from_m, kt_from_mps
 
 
 @dataclass(frozen=True)
@@ -41,22 +38,45 @@ class DropSettings:
     gust_intensity: str = "light"
     estimator: str = "true"
     seed: int = 1
+    description: str = ""
     extra: dict = field(default_factory=dict)
     """The loaded file's other members, kept as they were."""
 
-    @property
-    def fap_distance_m(self) -> float:
-        planner = self.extra.get("planner") or {}
-        return float(planner.get("fap_distance_m", DEFAULT_FAP_DISTANCE_M))
-
     def with_changes(self, **kw) -> DropSettings:
         return replace(self, **kw)
+
+    @property
+    def terrain_label(self) -> str:
+        t = self.terrain
+        return str(t.get("builtin") or t.get("uploaded") or t.get("file") or "terrain")
+
+    def retitled(self, origin: str) -> DropSettings:
+        """This drop with a name and a description that say what it is (after an edit:
+        a loaded sample's "wind 3 m/s" text must not travel with a 6 m/s drop).
+        ``origin`` names the file it was edited from."""
+        name = (f"{self.terrain_label}-{self.altitude_m:.0f}m-wind-{self.wind_speed_mps:.1f}"
+                f"-from-{self.wind_from_deg % 360:03.0f}")
+        gusts = ("no gusts" if self.gust_model == "none" else
+                 f"{self.gust_model} gusts" + (f" ({self.gust_intensity})"
+                                               if self.gust_model == "dryden" else ""))
+        text = (f"Drop set in the viewer on {self.terrain_label}: target "
+                f"{self.target_north_m:.0f} N {self.target_east_m:.0f} E m; hand-off "
+                f"{self.handoff_north_m:.0f} N {self.handoff_east_m:.0f} E m, "
+                f"{self.altitude_m:.0f} m ({ft_from_m(self.altitude_m):.0f} ft) above the "
+                f"target's ground, heading {self.heading_deg:.0f} deg; wind "
+                f"{self.wind_speed_mps:.1f} m/s ({kt_from_mps(self.wind_speed_mps):.1f} kt) "
+                f"from {self.wind_from_deg % 360:03.0f} deg, {gusts}; {self.estimator} wind "
+                f"estimator; seed {self.seed}."
+                + (f" Edited from '{origin}'." if origin and origin != name else ""))
+        return replace(self, name=name, description=text)
 
     def to_scenario(self) -> dict:
         """The scenario file (schema version 1) of this drop."""
         doc = copy.deepcopy(self.extra)
         doc["schema_version"] = 1
         doc["name"] = self.name
+        if self.description:
+            doc["description"] = self.description
         doc["terrain"] = dict(self.terrain)
         doc["target"] = {"north_m": _num(self.target_north_m), "east_m": _num(self.target_east_m)}
         doc["handoff"] = {"north_m": _num(self.handoff_north_m),
@@ -99,6 +119,7 @@ class DropSettings:
             sim = d.get("simulation") or {}
             out = cls(
                 name=str(d.pop("name", "viewer-drop")),
+                description=str(d.pop("description", "")),
                 terrain=dict(d.pop("terrain", None) or {"builtin": "flat"}),
                 target_north_m=_float(target.get("north_m", 0.0), "target.north_m"),
                 target_east_m=_float(target.get("east_m", 0.0), "target.east_m"),
@@ -155,15 +176,33 @@ class Dispersions:
     """
 
     handoff_radius_m: float = 0.0
-    altitude_spread_m: float = 15.0
+    altitude_spread_m: float = 0.0
     heading_spread_deg: float = 0.0
-    wind_from_spread_deg: float = 20.0
-    wind_speed_spread_mps: float = 1.0
+    wind_from_spread_deg: float = 0.0
+    wind_speed_spread_mps: float = 0.0
+
+    @classmethod
+    def from_service(cls, doc: dict | None) -> Dispersions:
+        """The form's starting values from the service's default campaign ``dispersions``
+        object (``GET /v1/vocabulary``): a disc radius, the half-widths of the altitude,
+        wind-direction and wind-speed ranges, the heading spread; what it leaves out is 0
+        (no dispersion)."""
+        doc = doc or {}
+        h, w = doc.get("handoff") or {}, doc.get("wind") or {}
+        region = h.get("region") or {}
+
+        def half(u) -> float:
+            return 0.5 * (float(u["max"]) - float(u["min"])) if isinstance(u, dict) else 0.0
+
+        return cls(float(region.get("radius_m", 0.0)) if region.get("shape") == "disc" else 0.0,
+                   half(h.get("altitude_m")), float(h.get("heading_spread_deg") or 0.0),
+                   half(w.get("from_deg")), half(w.get("speed_mps")))
 
 
 def campaign_from_drop(drop: DropSettings, runs: int, seed: int,
-                       disp: Dispersions = Dispersions(), name: str | None = None) -> dict:
+                       disp: Dispersions | None = None, name: str | None = None) -> dict:
     """A campaign file flying ``runs`` scattered copies of the drop."""
+    disp = disp or Dispersions()
     handoff: dict = {}
     if disp.handoff_radius_m > 0:
         handoff["region"] = {"shape": "disc", "radius_m": _num(disp.handoff_radius_m)}
@@ -190,24 +229,3 @@ def campaign_from_drop(drop: DropSettings, runs: int, seed: int,
     return {"schema_version": 1, "name": name or f"{drop.name}-campaign",
             "base": drop.to_scenario(), "runs": int(runs), "seed": int(seed),
             "dispersions": dispersions}
-
-
-def fap_preview(drop: DropSettings) -> tuple[float, float]:
-    """Where the final-approach point lies for this wind, before any plan: the
-    ``fap_distance_m`` downwind of the target (the planner's construction, Fowler &
-    Rogers Sec. II.B; with no wind the planner picks the side the parafoil is on, here the
-    hand-off's side).  Local ``(north, east)``, m.  The plan's own FAP replaces it (it
-    moves upwind when the wind exceeds the airspeed)."""
-    from .frames import wind_to_vector
-
-    wn, we = wind_to_vector(drop.wind_speed_mps, drop.wind_from_deg)
-    mag = math.hypot(wn, we)
-    if mag > 1e-6:
-        un, ue = wn / mag, we / mag
-    else:
-        rn = drop.handoff_north_m - drop.target_north_m
-        re = drop.handoff_east_m - drop.target_east_m
-        r = math.hypot(rn, re)
-        un, ue = (rn / r, re / r) if r > 1e-6 else (1.0, 0.0)
-    d = drop.fap_distance_m
-    return drop.target_north_m + d * un, drop.target_east_m + d * ue

@@ -7,8 +7,8 @@ the viewer draws ``(x, y, z) = (east, north, up)`` with ``up`` in the **terrain'
 (the DEM's metres above the geoid), so a path at altitude ``h`` above the target's
 ground is drawn at ``z = h + target_ground_m`` and sits on the terrain mesh as served.
 
-The conversions here are the only ones in the viewer; the viewer never imports the
-numerical core (an import-linter contract checks it).
+The frame conversions here are the only ones in the viewer (display units: ``units``);
+the viewer never imports the numerical core (an import-linter contract checks it).
 """
 
 from __future__ import annotations
@@ -18,26 +18,11 @@ import math
 import numpy as np
 import viser.transforms as vtf
 
-M_PER_FT = 0.3048
-"""Metres per international foot (exact)."""
-MPS_PER_KT = 1852.0 / 3600.0
-"""Metres per second per knot (exact)."""
-
 # Rotation taking NED coordinates to the viewer's (east, north, up) world:
 # x_world = east, y_world = north, z_world = -down.  A proper rotation (det = +1).
 WORLD_FROM_NED = np.array([[0.0, 1.0, 0.0],
                            [1.0, 0.0, 0.0],
                            [0.0, 0.0, -1.0]])
-
-
-def ft_from_m(m):
-    """Feet from metres."""
-    return np.asarray(m, dtype=float) / M_PER_FT if np.ndim(m) else float(m) / M_PER_FT
-
-
-def kt_from_mps(v):
-    """Knots from m/s."""
-    return np.asarray(v, dtype=float) / MPS_PER_KT if np.ndim(v) else float(v) / MPS_PER_KT
 
 
 def world_from_local(north_m, east_m, up_m) -> np.ndarray:

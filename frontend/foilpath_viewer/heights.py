@@ -268,3 +268,59 @@ def _quadratic_roots(a: float, b: float, c: float) -> list[float]:
     if q != 0:
         roots.append(c / q)
     return sorted(roots)
+
+
+@dataclass(frozen=True)
+class LandCheck:
+    """Where a drop can go on a grid: water is heights at or below 0 m in the datum (the
+    sea of an SRTM/DTED tile; a grid's heights are finite: the service fills voids).
+
+    Attributes
+    ----------
+    water_fraction : float
+        Share of the grid's nodes.
+    land_point : (north, east) or None
+        The land node nearest the grid's centre that has no water within
+        ``margin_m`` and is at least ``margin_m`` from the grid's edges (None: no such
+        node).
+    """
+
+    water_fraction: float
+    land_point: tuple[float, float] | None
+
+
+def land_check(grid: HeightGrid, margin_m: float = 400.0, sea_level_m: float = 0.0
+               ) -> LandCheck:
+    """Water and a land point (see :class:`LandCheck`) of a height grid."""
+    h = np.asarray(grid.heights_m, dtype=float)
+    water = h <= sea_level_m
+    bad = water
+    ni, nj = h.shape
+    # Dilate the bad mask by the margin (a square of k nodes each way).
+    k = max(1, int(math.ceil(margin_m / max(min(grid.dn_m, grid.de_m), 1e-9))))
+    k = min(k, max(ni, nj))
+    grown = _dilate(bad, k)
+    ok = ~grown
+    ok[:k, :] = ok[-k:, :] = False
+    ok[:, :k] = ok[:, -k:] = False
+    point = None
+    idx = np.argwhere(ok)
+    if idx.size:
+        ci, cj = 0.5 * (ni - 1), 0.5 * (nj - 1)
+        d2 = ((idx[:, 0] - ci) * grid.dn_m) ** 2 + ((idx[:, 1] - cj) * grid.de_m) ** 2
+        i, j = idx[int(np.argmin(d2))]
+        point = (float(grid.north0_m + i * grid.dn_m), float(grid.east0_m + j * grid.de_m))
+    return LandCheck(float(water.sum()) / max(h.size, 1), point)
+
+
+def _dilate(mask: np.ndarray, k: int) -> np.ndarray:
+    """``mask`` grown by ``k`` nodes along both axes (a square structuring element)."""
+    rows = mask.copy()
+    for s in range(1, k + 1):
+        rows[s:, :] |= mask[:-s, :]
+        rows[:-s, :] |= mask[s:, :]
+    out = rows.copy()
+    for s in range(1, k + 1):
+        out[:, s:] |= rows[:, :-s]
+        out[:, :-s] |= rows[:, s:]
+    return out

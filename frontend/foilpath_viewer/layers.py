@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import colormaps
-from .frames import kt_from_mps, world_from_local, wrap_deg, wxyz_world_from_body
+from .frames import world_from_local, wrap_deg, wxyz_world_from_body
+from .units import kt_from_mps, m_ft
 
 DEFAULT_REPLAN_LEAD_S = 1.0
 """``guidance.replan_lead_s`` default: a plan made at ``t`` becomes active at
@@ -108,20 +109,25 @@ class PlanLayer:
     profile_t_s: np.ndarray
     profile_altitude_m: np.ndarray
     ground_m: float = 0.0
+    fallback: bool = False
+    """The kind is one of the service's fallback kinds."""
+    fap_local: tuple[float, float] | None = None
+    """The plan's final-approach point, local ``(north, east)`` m (None: the plan has
+    none)."""
 
     @property
     def title(self) -> str:
         """``bezier N_C=2`` / ``dubins (fallback)`` / ``homing approach``."""
-        return colormaps.kind_title(self.kind, self.n_curves)
+        return colormaps.kind_title(self.kind, self.n_curves, self.fallback)
 
     def summary_markdown(self) -> str:
         miss = self.predicted_miss_m
-        return (f"**{self.title}** — predicted miss {miss:.1f} m ({miss / 0.3048:.0f} ft), "
+        return (f"**{self.title}** — predicted miss {m_ft(miss)}, "
                 f"solve {1000 * self.solve_time_s:.1f} ms  \n_{self.reason}_")
 
 
 def plan_layer(plan: dict, ground_m: float | None = None, color=None, name: str = "/plan",
-               ) -> PlanLayer:
+               fallback_kinds=frozenset()) -> PlanLayer:
     """Layer of one Plan JSON (``POST /v1/plan``, or a flight's ``plans[i].plan``).
 
     Parameters
@@ -132,6 +138,8 @@ def plan_layer(plan: dict, ground_m: float | None = None, color=None, name: str 
         ``target_ground_elevation_m`` (plans inside a flight result do not).
     color : RGB or None
         Path colour; default the kind's colour (blue for Bézier).
+    fallback_kinds : set of str
+        The service's fallback kinds (``GET /v1/vocabulary``).
     """
     g = _ground(plan, ground_m)
     kind = str(plan.get("kind", "?"))
@@ -149,16 +157,20 @@ def plan_layer(plan: dict, ground_m: float | None = None, color=None, name: str 
             n, e = float(cp["north_m"]), float(cp["east_m"])
             h = float(ph[np.argmin((pn - n) ** 2 + (pe - e) ** 2)]) if ph.size else 0.0
             cps.append(world_from_local(n, e, h + g))
-    fap = plan.get("final_approach_point") or {"north_m": 0.0, "east_m": 0.0}
+    fap_doc = plan.get("final_approach_point") or {}
+    fap_ne = ((float(fap_doc["north_m"]), float(fap_doc["east_m"]))
+              if fap_doc.get("north_m") is not None and fap_doc.get("east_m") is not None
+              else None)
+    fap = fap_ne or (math.nan, math.nan)
     return PlanLayer(
         path=Polyline(f"{name}/path", pts, tuple(int(c) for c in color), style.dashed),
         control_points=np.asarray(cps, dtype=float).reshape(-1, 3),
-        fap=world_from_local(float(fap["north_m"]), float(fap["east_m"]), g),
+        fap=world_from_local(fap[0], fap[1], g),
         kind=kind, n_curves=int(plan.get("n_curves") or 0),
         predicted_miss_m=_f(plan.get("predicted_miss_m")),
         solve_time_s=_f(plan.get("solve_time_s")), reason=str(plan.get("reason", "")),
         profile_t_s=np.asarray(path.get("t_s", []), dtype=float),
-        profile_altitude_m=ph, ground_m=g)
+        profile_altitude_m=ph, ground_m=g, fallback=kind in fallback_kinds, fap_local=fap_ne)
 
 
 def _f(v) -> float:
@@ -197,7 +209,9 @@ class FlightLayers:
         Plot series against ``t_s``: ``altitude_m``, ``heading_deg``,
         ``desired_heading_deg`` (when the result has it), ``brake_left``,
         ``brake_right``, ``wind_true_speed_mps``, ``wind_est_speed_mps``,
-        ``wind_true_from_deg``, ``wind_est_from_deg``.
+        ``wind_true_from_deg``, ``wind_est_from_deg``; with sensors on also
+        ``sensed_altitude_m`` (baro), ``sensed_heading_deg`` and
+        ``gnss_error_north_m`` / ``gnss_error_east_m`` (sensed minus true position).
     """
 
     t_s: np.ndarray
@@ -261,7 +275,7 @@ class FlightLayers:
         rel = self.landing_heading_rel_wind_deg
         into = "into the wind" if self.landed_into_wind else "NOT into the wind"
         return (f"impact ({self.impact[1]:.1f} N, {self.impact[0]:.1f} E) m — miss "
-                f"{self.miss_distance_m:.1f} m ({self.miss_distance_m / 0.3048:.0f} ft); landing "
+                f"{m_ft(self.miss_distance_m)}; landing "
                 f"heading {rel:+.0f}° off the wind ({into})"
                 + ("; TERRAIN STRIKE" if self.terrain_strike else ""))
 
@@ -290,7 +304,8 @@ def _wind_speed_from(n: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def flight_layers(result: dict, ground_m: float | None = None,
                   replan_lead_s: float = DEFAULT_REPLAN_LEAD_S,
-                  target_ne: tuple[float, float] | None = None) -> FlightLayers:
+                  target_ne: tuple[float, float] | None = None,
+                  fallback_kinds=frozenset()) -> FlightLayers:
     """Layers of one simulation result (``POST /v1/simulate``).
 
     Parameters
@@ -304,6 +319,8 @@ def flight_layers(result: dict, ground_m: float | None = None,
         Used for the activation time when the result does not state it.
     target_ne : (north, east) or None
         Target position (m); default the result's ``target`` member, else the origin.
+    fallback_kinds : set of str
+        The service's fallback kinds.
     """
     g = _ground(result, ground_m)
     hist = result.get("histories") or {}
@@ -322,7 +339,8 @@ def flight_layers(result: dict, ground_m: float | None = None,
     colors = colormaps.plan_colors([(r.get("plan") or {}).get("kind", "?") for r in recs])
     plans = []
     for i, rec in enumerate(recs):
-        layer = plan_layer(rec.get("plan") or {}, g, colors[i], name=f"/flight/plans/{i:03d}")
+        layer = plan_layer(rec.get("plan") or {}, g, colors[i], name=f"/replans/{i:03d}",
+                           fallback_kinds=fallback_kinds)
         ta = _plan_active_time(rec, replan_lead_s)
         if t.size:
             marker = np.array([np.interp(ta, t, track[:, k]) for k in range(3)])
@@ -347,6 +365,7 @@ def flight_layers(result: dict, ground_m: float | None = None,
                                   np.asarray(hist["wind_est_east_mps"], dtype=float))
         series["wind_est_speed_mps"], series["wind_est_from_deg"] = sp, fr
 
+    series.update(_sensed_series(hist, h, yaw, n, e))
     imp = result.get("impact") or {"north_m": math.nan, "east_m": math.nan}
     if target_ne is None:
         tgt = result.get("target") or {}
@@ -361,6 +380,24 @@ def flight_layers(result: dict, ground_m: float | None = None,
         terrain_strike=bool(result.get("terrain_strike", False)),
         flight_time_s=_f(result.get("flight_time_s")), ground_m=g, series=series,
         events=[dict(ev) for ev in result.get("events") or []])
+
+
+def _sensed_series(hist: dict, h, yaw, n, e) -> dict:
+    """What the guidance read with sensors on (docs/sensing.md): the barometric altitude,
+    the sensed heading and the GNSS position error, beside the true values."""
+    out = {}
+
+    def arr(k):
+        return np.asarray([np.nan if x is None else x for x in hist[k]], dtype=float)
+
+    if "sensed_altitude_m" in hist:
+        out["sensed_altitude_m"] = arr("sensed_altitude_m")
+    if "sensed_yaw_rad" in hist:
+        out["sensed_heading_deg"] = wrap_deg(np.degrees(arr("sensed_yaw_rad")))
+    if "sensed_north_m" in hist and "sensed_east_m" in hist:
+        out["gnss_error_north_m"] = arr("sensed_north_m") - n
+        out["gnss_error_east_m"] = arr("sensed_east_m") - e
+    return out
 
 
 def circle_points(center_ne: tuple[float, float], radius_m: float, n: int = 128
@@ -402,8 +439,7 @@ class CampaignLayers:
     def summary_rows(self) -> list[tuple[str, str]]:
         s = self.summary
         rows = [("runs", f"{s.get('ok_runs', len(self.miss_m))} ok of {s.get('runs', '?')}"),
-                ("CEP50", f"{self.cep50_m:.1f} m ({self.cep50_m / 0.3048:.0f} ft)"),
-                ("CEP90", f"{self.cep90_m:.1f} m ({self.cep90_m / 0.3048:.0f} ft)")]
+                ("CEP50", m_ft(self.cep50_m)), ("CEP90", m_ft(self.cep90_m))]
         if s:
             mpi = s.get("mean_point_of_impact") or {}
             rows += [

@@ -1,4 +1,8 @@
-"""Plotly figures of the viewer (shown with ``gui.add_plotly``)."""
+"""Plotly figures of the viewer (shown with ``gui.add_plotly``).
+
+Flight plots carry a time cursor (a vertical line named ``cursor``) that playback moves
+(:func:`set_cursor`); their series are thinned to :data:`MAX_POINTS` samples so that
+moving the cursor stays cheap (each update sends the figure again)."""
 
 from __future__ import annotations
 
@@ -16,9 +20,34 @@ def _layout(fig: go.Figure, title: str, ytitle: str) -> go.Figure:
     return fig
 
 
+MAX_POINTS = 1200
+"""Samples per plotted series at most (a flight has 50 per second)."""
+CURSOR_COLOR = "#d62728"
+
+
 def _clean(v) -> list:
     a = np.asarray(v, dtype=float)
+    if a.size > MAX_POINTS:
+        a = a[np.linspace(0, a.size - 1, MAX_POINTS).round().astype(int)]
     return [None if not np.isfinite(x) else float(x) for x in a]
+
+
+def set_cursor(fig: go.Figure, t_s: float) -> go.Figure:
+    """Put the figure's time cursor at ``t_s`` (s); other shapes stay."""
+    shapes = [sh for sh in (fig.layout.shapes or ()) if sh.name != "cursor"]
+    shapes.append(go.layout.Shape(type="line", name="cursor", x0=t_s, x1=t_s, xref="x",
+                                  y0=0, y1=1, yref="paper",
+                                  line={"color": CURSOR_COLOR, "width": 2}))
+    fig.layout.shapes = shapes
+    return fig
+
+
+def cursor_of(fig: go.Figure) -> float | None:
+    """Where the figure's time cursor is (s), or None."""
+    for sh in fig.layout.shapes or ():
+        if sh.name == "cursor":
+            return float(sh.x0)
+    return None
 
 
 def plan_profile(layer: PlanLayer) -> go.Figure:
@@ -31,7 +60,11 @@ def plan_profile(layer: PlanLayer) -> go.Figure:
 
 def flight_altitude(fl: FlightLayers) -> go.Figure:
     fig = go.Figure(go.Scatter(x=_clean(fl.t_s), y=_clean(fl.series["altitude_m"]),
-                               mode="lines", name="flown", line={"color": "#333"}))
+                               mode="lines", name="true", line={"color": "#333"}))
+    if "sensed_altitude_m" in fl.series:
+        fig.add_trace(go.Scatter(x=_clean(fl.t_s), y=_clean(fl.series["sensed_altitude_m"]),
+                                 mode="lines", name="sensed (baro)",
+                                 line={"color": "#17becf", "dash": "dot"}))
     for fp in fl.plans:
         if fp.reason != "periodic":
             fig.add_vline(x=fp.active_t_s, line={"color": colormaps_hex(fp.layer.path.color),
@@ -42,7 +75,12 @@ def flight_altitude(fl: FlightLayers) -> go.Figure:
 
 def flight_heading(fl: FlightLayers) -> go.Figure:
     fig = go.Figure(go.Scatter(x=_clean(fl.t_s), y=_clean(fl.series["heading_deg"]),
-                               mode="lines", name="heading ψ", line={"color": "#1f77b4"}))
+                               mode="lines", name="heading ψ (true)",
+                               line={"color": "#1f77b4"}))
+    if "sensed_heading_deg" in fl.series:
+        fig.add_trace(go.Scatter(x=_clean(fl.t_s), y=_clean(fl.series["sensed_heading_deg"]),
+                                 mode="lines", name="sensed", line={"color": "#17becf",
+                                                                    "dash": "dot"}))
     if "desired_heading_deg" in fl.series:
         fig.add_trace(go.Scatter(x=_clean(fl.t_s), y=_clean(fl.series["desired_heading_deg"]),
                                  mode="lines", name="desired (MPC)",
@@ -70,6 +108,31 @@ def flight_wind(fl: FlightLayers) -> go.Figure:
                                  mode="lines", name="estimated",
                                  line={"color": "#9467bd", "dash": "dash"}))
     return _layout(fig, "Wind speed, true and estimated", "m/s")
+
+
+def flight_gnss(fl: FlightLayers) -> go.Figure | None:
+    """GNSS position error (sensed minus true, north and east), or None without sensors."""
+    if "gnss_error_north_m" not in fl.series:
+        return None
+    fig = go.Figure()
+    for k, c, label in (("gnss_error_north_m", "#1f77b4", "north"),
+                        ("gnss_error_east_m", "#ff7f0e", "east")):
+        fig.add_trace(go.Scatter(x=_clean(fl.t_s), y=_clean(fl.series[k]), mode="lines",
+                                 name=label, line={"color": c}))
+    return _layout(fig, "GNSS position error (sensed − true)", "m")
+
+
+def flight_figures(fl: FlightLayers) -> dict[str, go.Figure]:
+    """Every flight plot by name (``altitude``, ``heading``, ``brakes``, ``wind`` and,
+    with sensors on, ``gnss``), each with its time cursor at 0."""
+    figs = {"altitude": flight_altitude(fl), "heading": flight_heading(fl),
+            "brakes": flight_brakes(fl), "wind": flight_wind(fl)}
+    gnss = flight_gnss(fl)
+    if gnss is not None:
+        figs["gnss"] = gnss
+    for f in figs.values():
+        set_cursor(f, 0.0)
+    return figs
 
 
 def solve_time_histogram(cl: CampaignLayers) -> go.Figure:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from foilpath_viewer import colormaps, frames
+from foilpath_viewer import colormaps, frames, units
 
 
 def test_local_and_ned_round_trip_to_world():
@@ -75,8 +75,8 @@ def test_quaternions_match_the_dcm_for_random_attitudes():
 
 
 def test_units_and_wind():
-    assert frames.ft_from_m(152.4) == pytest.approx(500.0)
-    assert frames.kt_from_mps(1852.0 / 3600.0) == pytest.approx(1.0)
+    assert units.ft_from_m(152.4) == pytest.approx(500.0)
+    assert units.kt_from_mps(1852.0 / 3600.0) == pytest.approx(1.0)
     # Wind from the south blows to the north.
     wn, we = frames.wind_to_vector(10.0, 180.0)
     assert (wn, we) == pytest.approx((10.0, 0.0), abs=1e-12)

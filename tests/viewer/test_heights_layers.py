@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from foilpath_viewer import colormaps, layers
-from foilpath_viewer.drop import Dispersions, DropSettings, campaign_from_drop, fap_preview
+from foilpath_viewer.drop import Dispersions, DropSettings, campaign_from_drop
 from foilpath_viewer.heights import HeightGrid
 
 DATA = Path(__file__).parent / "data"
@@ -120,13 +120,21 @@ def test_plan_layer_from_stored_plans():
     on = np.sum(np.linalg.norm(dashed[:, 1] - dashed[:, 0], axis=1))
     assert 0.4 * full < on < 0.6 * full
     assert len(solid) == len(lay.path.points) - 1
-    assert "fallback" in lay2.title
-    # only circle and Dubins paths are fallbacks (the service's FALLBACK_KINDS); the
-    # homing and drift approaches are named as approaches
-    homing = layers.plan_layer({**fb, "kind": "homing"})
-    assert homing.title == "homing approach" and homing.path.dashed
-    assert layers.plan_layer({**fb, "kind": "drift"}).title == "high-wind drift approach"
-    assert layers.plan_layer({**fb, "kind": "circle"}).title == "circle (fallback)"
+    # The fallback kinds are the service's (GET /v1/vocabulary), passed in.
+    fk = frozenset({"circle", "dubins"})
+    assert "fallback" not in lay2.title
+    lay2 = layers.plan_layer(fb, fallback_kinds=fk)
+    assert "fallback" in lay2.title and lay2.fallback
+    homing = layers.plan_layer({**fb, "kind": "homing"}, fallback_kinds=fk)
+    assert homing.title == "homing approach" and homing.path.dashed and not homing.fallback
+    assert (layers.plan_layer({**fb, "kind": "drift"}, fallback_kinds=fk).title
+            == "high-wind drift approach")
+    assert layers.plan_layer({**fb, "kind": "circle"}, fallback_kinds=fk).title == \
+        "circle (fallback)"
+    # The FAP is the plan's own (the service's), in the local frame too.
+    assert lay.fap_local == (bez["final_approach_point"]["north_m"],
+                             bez["final_approach_point"]["east_m"])
+    assert layers.plan_layer({**bez, "final_approach_point": None}).fap_local is None
 
 
 def test_flight_layers_from_a_stored_result():
@@ -226,10 +234,13 @@ def test_drop_round_trips_a_scenario_file_and_keeps_the_rest():
         DropSettings.from_scenario({**doc, "handoff": {**doc["handoff"], "altitude_m": True}})
     with pytest.raises(ValueError, match="missing"):
         DropSettings.from_scenario({"name": "no hand-off"})
-    # FAP preview: fap_distance_m downwind of the target.
-    fn, fe = fap_preview(d)
-    a = math.radians(336)
-    assert (fn, fe) == pytest.approx((-30 * math.cos(a), 1550 - 30 * math.sin(a)))
+    # Once edited, the name and the description follow the drop (not the sample's).
+    d6 = d.with_changes(wind_speed_mps=6.0).retitled(d.name)
+    out6 = d6.to_scenario()
+    assert out6["name"] != "x" and "6.0" in out6["name"]
+    assert "6.0 m/s" in out6["description"] and "3.0 m/s" not in out6["description"]
+    assert "Edited from 'x'" in out6["description"]
+    assert DropSettings.from_scenario(out6).to_scenario() == out6
 
 
 def test_campaign_document_from_the_drop():
@@ -248,3 +259,9 @@ def test_campaign_document_from_the_drop():
     assert w["speed_mps"] == {"min": 0, "max": 1.5}   # clipped at zero
     none = campaign_from_drop(d, 3, 1, Dispersions(0, 0, 0, 0, 0))
     assert none["dispersions"] == {}
+    # The form's starting values come from the service's default dispersions object.
+    svc = {"handoff": {"region": {"shape": "disc", "radius_m": 50.0},
+                       "altitude_m": {"min": 100.0, "max": 130.0}, "heading_spread_deg": 30},
+           "wind": {"from_deg": {"min": 10.0, "max": 50.0}, "speed_mps": None}}
+    assert Dispersions.from_service(svc) == Dispersions(50.0, 15.0, 30.0, 20.0, 0.0)
+    assert Dispersions.from_service({"handoff": {"region": None}, "wind": {}}) == Dispersions()

@@ -19,7 +19,8 @@ from foilpath_viewer.app import PortBusyError, ViewerApp, port_is_free, viewer_m
 from foilpath_viewer.client import ApiError, FoilpathClient, format_detail
 from foilpath_viewer.drop import DropSettings
 from foilpath_viewer.heights import HeightGrid
-from foilpath_viewer.replay import ReplayContent, replay_html
+from foilpath_viewer.replay import ReplayRenderer
+from foilpath_viewer.scene_layers import LAYER_NAMES, SceneContent
 from foilpath_viewer.session import ViewerConfig
 
 DATA = Path(__file__).parent / "data"
@@ -140,9 +141,18 @@ def test_html_replay_from_a_stored_flight_is_self_contained():
     fl = layers.flight_layers(res)
     grid = HeightGrid(-2000.0, -2000.0, 4000.0, 4000.0, np.zeros((2, 2)))
     view = draw.view_of(fl.target, [fl.track])
-    html = replay_html(ReplayContent(glb=_terrain_glb(), grid=grid, view=view,
-                                     drop=DropSettings(), target=fl.target, flight=fl,
-                                     glyph_scale=2.0))
+    content = SceneContent(glb=_terrain_glb(), grid=grid, view=view, drop=DropSettings(),
+                           target=fl.target, handoff=fl.track[0], flight=fl, glyph_scale=2.0)
+    renderer = ReplayRenderer()
+    try:
+        rp = renderer.render(content, LAYER_NAMES)
+        # What the Layers panel hides is left out, and said so.
+        hidden = renderer.render(content, set(LAYER_NAMES) - {"flight"})
+    finally:
+        renderer.close()
+    html = rp.html
+    assert rp.left_out == () and {"terrain", "drop", "flight", "replans"} <= set(rp.shown)
+    assert hidden.left_out == ("flight",) and "left out" in hidden.describe()
     assert html.lstrip().lower().startswith("<!doctype html>")
     assert "window.__VISER_EMBED_DATA__=" in html
     # The recording is embedded (base64 of viser's zstd-compressed msgpack) and plays the
@@ -161,7 +171,11 @@ def test_html_replay_from_a_stored_flight_is_self_contained():
     rec = msgspec.msgpack.decode(inner[8:8 + n])
     assert rec["durationSeconds"] == pytest.approx(fl.duration_s / REPLAY_SPEED, rel=0.05)
     names = {m[1].get("name") for m in rec["messages"] if isinstance(m[1], dict)}
-    assert {"/terrain/mesh", "/flight/track", "/flight/glyph"} <= names
+    assert {"/terrain/mesh", "/flight/track", "/flight/glyph", "/replans/active/path"} <= names
+    # The plan active along the flight is recorded as it changes.
+    active = [m for m in rec["messages"] if isinstance(m[1], dict)
+              and m[1].get("name") == "/replans/active/path"]
+    assert len(active) >= min(len({fp.active_t_s for fp in fl.plans}), 2)
 
 
 def test_make_run_refuses_a_taken_port_before_starting_anything(capsys):

@@ -1,0 +1,116 @@
+"""What a tab's 3D view holds, layer by layer, and how each layer is drawn.
+
+A :class:`SceneContent` is a snapshot of a tab's results (terrain, drop, plan, flight,
+replans, campaign, reach map, each with its staleness); :func:`draw_layer` draws one
+layer of it into a viser scene.  The live tab and the HTML replay draw through the same
+function, so the replay holds exactly what the **Layers** panel shows.  A layer is never
+removed by another layer's drawing: each owns its scene-node prefix (:data:`ROOTS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import draw, layers
+from .drop import DropSettings
+from .heights import HeightGrid
+
+LAYER_NAMES = ("terrain", "drop", "plan", "flight", "replans", "campaign", "reach")
+"""The layers of the Layers panel, in drawing order (release layers join here)."""
+ROOTS = {name: f"/{name}" for name in LAYER_NAMES}
+"""The scene-node prefix each layer owns."""
+LAYER_TITLES = {"terrain": "Terrain", "drop": "Drop (target, hand-off, wind)",
+                "plan": "Plan", "flight": "Flight (track, impact, canopy)",
+                "replans": "Replans", "campaign": "Campaign", "reach": "Reach map"}
+
+
+@dataclass(frozen=True)
+class SceneContent:
+    """A tab's layers (world m).  ``marker_view`` sizes the drop's markers (the drop
+    zone's view, or the campaign's when its cloud is framed)."""
+
+    grid: HeightGrid | None = None
+    glb: bytes | None = None
+    view: draw.View | None = None
+    marker_view: draw.View | None = None
+    drop: DropSettings | None = None
+    target: np.ndarray | None = None
+    handoff: np.ndarray | None = None
+    handoff_ground_m: float | None = None
+    plan: layers.PlanLayer | None = None
+    plan_stale: bool = False
+    flight: layers.FlightLayers | None = None
+    flight_stale: bool = False
+    glyph_scale: float = 1.0
+    replans_mode: str = draw.REPLANS_MODES[0]
+    t_s: float = 0.0
+    campaign: layers.CampaignLayers | None = None
+    campaign_view: draw.View | None = None
+    reach: object | None = None
+    extras: dict = field(default_factory=dict)
+
+    def has(self, name: str) -> bool:
+        """Whether the layer has anything to draw."""
+        return {"terrain": self.glb is not None and self.grid is not None,
+                "drop": self.drop is not None and self.target is not None,
+                "plan": self.plan is not None,
+                "flight": self.flight is not None,
+                "replans": self.flight is not None and bool(self.flight.plans),
+                "campaign": self.campaign is not None,
+                "reach": self.reach is not None and len(self.reach.faces) > 0}[name]
+
+    @property
+    def active_index(self) -> int | None:
+        return self.flight.active_plan(self.t_s) if self.flight is not None else None
+
+
+def draw_layer(scene, name: str, c: SceneContent):
+    """Draw layer ``name`` of ``c`` into ``scene`` (replacing what it drew before);
+    returns the glyph's frame for ``flight``, else None."""
+    clear_layer(scene, name)
+    if not c.has(name):
+        return None
+    view = c.view
+    if name == "terrain":
+        draw.draw_terrain(scene, c.glb, c.grid, c.target)
+        draw.draw_scale(scene, view, c.grid)
+    elif name == "drop":
+        d = c.drop
+        draw.draw_drop(scene, c.marker_view or view, c.target, c.handoff, d.heading_deg,
+                       d.wind_from_deg, layers.wind_label(d.wind_speed_mps,
+                                                          d.wind_from_deg % 360),
+                       c.handoff_ground_m)
+    elif name == "plan":
+        draw.draw_plan(scene, c.plan, view, stale=c.plan_stale, target=c.target)
+    elif name == "flight":
+        glyph = draw.draw_flight(scene, c.flight, view, c.glyph_scale, stale=c.flight_stale)
+        draw.set_pose(glyph, c.flight, c.t_s)
+        return glyph
+    elif name == "replans":
+        draw.draw_replans(scene, c.flight, view, c.replans_mode, c.active_index,
+                          stale=c.flight_stale)
+    elif name == "campaign":
+        draw.draw_campaign(scene, c.campaign, c.campaign_view or view)
+    elif name == "reach":
+        draw.draw_reach(scene, c.reach)
+    return None
+
+
+def clear_layer(scene, name: str) -> None:
+    # The lights (``/lights``) are the scene's, not the terrain's: they stay.
+    scene.remove_by_name(ROOTS[name])
+
+
+def drop_zone_view(c: SceneContent) -> draw.View | None:
+    """The view that frames the drop: target, hand-off, the plan's path and the flown
+    track."""
+    if c.target is None:
+        return None
+    pts = [c.handoff] if c.handoff is not None else []
+    if c.plan is not None:
+        pts.append(c.plan.path.points)
+    if c.flight is not None:
+        pts.append(c.flight.track)
+    return draw.view_of(c.target, pts)
