@@ -16,8 +16,13 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# make run [API_PORT=8000] [VIEWER_PORT=8080] [HOST=127.0.0.1]
+API_PORT    ?= 8000
+VIEWER_PORT ?= 8080
+HOST        ?= 127.0.0.1
+
 run: $(STAMP)
-	$(BIN)/python -m foilpath_viewer.launch
+	$(BIN)/python -m foilpath_viewer.launch --host $(HOST) --port $(VIEWER_PORT) --api-port $(API_PORT)
 
 test: $(STAMP)
 	$(BIN)/ruff check .

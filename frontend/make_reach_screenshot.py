@@ -29,7 +29,7 @@ def main() -> int:
         t0 = time.monotonic()
         page.get_by_role("button", name="Run reach map", exact=True).click()
         _wait(lambda: s.completed["reach"] == 1, 900, "the reach map")
-        print(f"reach map {s.reach_job.id}: {s.reach_job.status}, "
+        print(f"reach map {s.reach_tab.reach_job.id}: {s.reach_tab.reach_job.status}, "
               f"{time.monotonic() - t0:.1f} s in the viewer")
         page.wait_for_timeout(2500)
         _dismiss_notifications(page)

@@ -110,7 +110,7 @@ def main() -> int:
 
         page.get_by_role("button", name="Fly", exact=True).click()
         _wait(lambda: s.completed["fly"] == 1, 180, "the flight")
-        s.time_slider.value = round(0.55 * s.flight.duration_s, 1)
+        s.fly.time_slider.value = round(0.55 * s.flight.duration_s, 1)
         page.wait_for_timeout(1500)
         _dismiss_notifications(page)
         page.screenshot(path=str(out / "viewer-flight.png"))
@@ -119,7 +119,16 @@ def main() -> int:
         runs = page.get_by_label("Runs", exact=True)
         runs.fill(str(args.runs))
         runs.press("Tab")
-        _wait(lambda: int(s.camp_runs.value) == args.runs, 10, "the run count")
+        ct = s.campaign_tab
+        _wait(lambda: int(ct.camp_runs.value) == args.runs, 10, "the run count")
+        # The service's default dispersions are none; scatter the drop a little.
+        for label, value, handle in (("Altitude ± (m)", 15, ct.d_alt),
+                                     ("Wind from ± (deg)", 20, ct.d_wdir),
+                                     ("Wind speed ± (m/s)", 1, ct.d_wspd)):
+            box = page.get_by_label(label, exact=True)
+            box.fill(str(value))
+            box.press("Tab")
+            _wait(lambda h=handle, v=value: float(h.value) == v, 10, label)
         page.get_by_role("button", name="Run campaign", exact=True).click()
         _wait(lambda: s.completed["campaign"] == 1, 900, "the campaign")
         page.wait_for_timeout(2000)

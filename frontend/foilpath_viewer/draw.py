@@ -62,19 +62,24 @@ class View:
 
 
 def view_of(target_world, points_world=(), min_size_m: float = 300.0) -> View:
-    """A view covering the target and the given points (world m)."""
+    """A view covering the target and the given points (world m): their horizontal
+    spread and their height above the target (a hand-off hundreds of metres up must be in
+    the picture too)."""
     c = np.asarray(target_world, dtype=float)
     size = min_size_m
     pts = [c]
     for p in points_world:
         p = np.asarray(p, dtype=float).reshape(-1, 3)
+        p = p[np.all(np.isfinite(p), axis=1)]
         if p.size:
-            size = max(size, 1.8 * float(np.max(np.hypot(p[:, 0] - c[0], p[:, 1] - c[1]))))
+            size = max(size, 1.8 * float(np.max(np.hypot(p[:, 0] - c[0], p[:, 1] - c[1]))),
+                       1.4 * float(np.max(p[:, 2] - c[2])))
             pts.append(p)
     allp = np.concatenate([np.reshape(q, (-1, 3)) for q in pts])
-    # Look at the middle of the horizontal extent, on the target's level.
+    # Look at the middle of the horizontal extent, a little above the target's level.
     mid = 0.5 * (allp.min(axis=0) + allp.max(axis=0))
-    return View(c, size, np.array([mid[0], mid[1], c[2]]))
+    top = float(allp[:, 2].max()) - c[2]
+    return View(c, size, np.array([mid[0], mid[1], c[2] + 0.25 * max(top, 0.0)]))
 
 
 def camera_pose(view: View, elevation_deg: float = 45.0, azimuth_deg: float = 200.0

@@ -6,7 +6,8 @@ answers, prints the URL to open, and stops both on Ctrl-C.  A port already in us
 clear error before anything starts.
 
 ``python -m foilpath_viewer.launch [--host 127.0.0.1] [--port 8080] [--api-port 8000]
-[--data-dir .foilpath-data] [--sample waimea-canyon-drop]``
+[--data-dir .foilpath-data] [--sample waimea-canyon-drop]``; ``make run API_PORT=...
+VIEWER_PORT=... HOST=...`` passes them on.
 """
 
 from __future__ import annotations
@@ -64,9 +65,10 @@ def main(argv: list[str] | None = None) -> int:
 
     for what, port in (("service", args.api_port), ("viewer", args.port)):
         if not port_is_free(args.host, port):
+            flag, var = (("--api-port", "API_PORT") if what == "service"
+                         else ("--port", "VIEWER_PORT"))
             print(f"error: cannot start the {what}: {args.host}:{port} is already in use "
-                  f"(choose another with --{'api-port' if what == 'service' else 'port'})",
-                  file=sys.stderr)
+                  f"(choose another with {flag}, or make run {var}=...)", file=sys.stderr)
             return 1
     api = f"http://{args.host}:{args.api_port}"
     cmd = [sys.executable, "-m", "foilpath.cli", "serve", "--host", args.host,

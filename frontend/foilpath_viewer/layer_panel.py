@@ -18,7 +18,7 @@ import numpy as np
 from . import draw
 from .scene_layers import LAYER_NAMES, LAYER_TITLES, clear_layer, draw_layer, drop_zone_view
 
-ORBIT_QUIET_S = 1.5
+ORBIT_QUIET_S = 2.0
 """The operator counts as moving the camera if it moved this recently (s) and not as the
 echo of the viewer's own framing."""
 

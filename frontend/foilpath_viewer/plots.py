@@ -20,7 +20,7 @@ def _layout(fig: go.Figure, title: str, ytitle: str) -> go.Figure:
     return fig
 
 
-MAX_POINTS = 1200
+MAX_POINTS = 600
 """Samples per plotted series at most (a flight has 50 per second)."""
 CURSOR_COLOR = "#d62728"
 

@@ -75,7 +75,8 @@ def draw_layer(scene, name: str, c: SceneContent):
     view = c.view
     if name == "terrain":
         draw.draw_terrain(scene, c.glb, c.grid, c.target)
-        draw.draw_scale(scene, view, c.grid)
+        if view is not None:
+            draw.draw_scale(scene, view, c.grid)
     elif name == "drop":
         d = c.drop
         draw.draw_drop(scene, c.marker_view or view, c.target, c.handoff, d.heading_deg,

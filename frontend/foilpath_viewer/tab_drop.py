@@ -139,12 +139,13 @@ class DropTab:
             f"{(grid.east_max_m - grid.east0_m) / 1000:.1f} km, heights {lo:.0f}–{hi:.0f} m "
             f"({info.datum or 'datum not stated'})")
         self.sync_fields_from_drop()
+        s.view = None
+        s.layers.fit_view()
         s.layers.redraw("terrain")
         if overview:
-            s.layers.fit_view()
             s.layers.frame_overview()
         else:
-            s.layers.frame_drop("load", force=True)
+            s.layers.frame(s.view, "load", force=True)
         self.validate()
         s.completed["terrain"] += 1
 
@@ -309,14 +310,15 @@ class DropTab:
                      error=True)
             return
         e, n = float(hit[0]), float(hit[1])
+        cell = (s.reach_layer.cell_at(n, e) if self.click_target == "hand-off"
+                and s.reach_layer is not None else None)
+        if cell is not None:
+            s.reach_tab.place_on_cell(cell.north_m, cell.east_m)
+        else:
+            self.place(self.click_target, n, e)
+        # Recorded once the click has taken effect (tests wait on it).
         self.last_click = (np.asarray(event.ray_origin, dtype=float),
                            np.asarray(event.ray_direction, dtype=float), hit)
-        if self.click_target == "hand-off" and s.reach_layer is not None:
-            cell = s.reach_layer.cell_at(n, e)
-            if cell is not None:
-                s.reach_tab.place_on_cell(cell.north_m, cell.east_m)
-                return
-        self.place(self.click_target, n, e)
 
     def place(self, what: str, north_m: float, east_m: float) -> None:
         """Put the target or the hand-off at a local position (what a click does)."""

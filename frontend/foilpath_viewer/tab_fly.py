@@ -7,12 +7,17 @@ import math
 import threading
 import time
 
+import viser
+
 from . import draw, layers, plots
 
 SPEEDS = ("0.5x", "1x", "2x", "5x", "10x", "20x")
-PLAYBACK_FPS = 20.0
-CURSOR_PERIOD_S = 0.25
-"""While playing, the plots' cursors move at most this often (each move resends them)."""
+PLAYBACK_FPS = 10.0
+CURSOR_PERIOD_S = 0.4
+"""The plots' cursors move at most this often while scrubbing (each move sends every
+plot again, and the browser draws them again)."""
+CURSOR_PLAYING_PERIOD_S = 1.0
+"""... and while playing."""
 FLIGHT_PLOTS = ("altitude", "heading", "brakes", "wind", "gnss")
 GLYPH_LIFE_SIZE_SPAN_M = 7.0
 """The glyph's canopy span at scale 1 (``draw.glyph_mesh``)."""
@@ -27,6 +32,8 @@ class FlyTab:
         self.active_idx: int | None = None
         self.figs: dict = {}
         self._cursor_at = 0.0
+        self._cursor_timer: threading.Timer | None = None
+        self._cursor_lock = threading.Lock()
         gui = session.client.gui
         self.plan_btn = gui.add_button("Plan", hint="POST /v1/plan with the drop")
         self.plan_md = gui.add_markdown("No plan yet.")
@@ -35,7 +42,13 @@ class FlyTab:
         with gui.add_folder("Playback"):
             self.time_slider = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.1,
                                               initial_value=0.0, disabled=True)
-            self.play_btn = gui.add_button("Play", disabled=True, icon=None)
+            # One toggle: "Play" while paused, "Pause" (green: playing) while playing.
+            # Two buttons that swap, so a click means what its label said even when the
+            # browser lags (a late second click never undoes the first).
+            self.play_btn = gui.add_button("Play", disabled=True,
+                                           icon=viser.Icon.PLAYER_PLAY)
+            self.pause_btn = gui.add_button("Pause", visible=False, color="green",
+                                            icon=viser.Icon.PLAYER_PAUSE)
             self.speed_dd = gui.add_dropdown("Speed", SPEEDS, initial_value="5x")
             self.time_md = gui.add_markdown("")
         with gui.add_folder("Replanning events", expand_by_default=True):
@@ -47,7 +60,8 @@ class FlyTab:
         self.plan_btn.on_click(lambda _: self.s.guard(self.do_plan))
         self.fly_btn.on_click(lambda _: self.s.guard(self.do_fly))
         self.time_slider.on_update(lambda _: self.on_time())
-        self.play_btn.on_click(lambda _: self.set_playing(not self.playing))
+        self.play_btn.on_click(lambda _: self.set_playing(True))
+        self.pause_btn.on_click(lambda _: self.set_playing(False))
         self._player = threading.Thread(target=self._playback_loop, daemon=True,
                                         name=f"playback-{session.client.client_id}")
         self._player.start()
@@ -190,20 +204,40 @@ class FlyTab:
         self.time_md.content = (f"t = {t:.1f} s, altitude {p[2] - fl.ground_m:.0f} m"
                                 + (f"; active plan #{fp.index} {fp.layer.title} "
                                    f"(from {fp.active_t_s:.1f} s)" if fp else ""))
-        now = time.monotonic()
-        if force_cursor or not self.playing or now - self._cursor_at >= CURSOR_PERIOD_S:
-            self._cursor_at = now
-            for k, fig in self.figs.items():
+        self._move_cursors(force_cursor)
+
+    def _move_cursors(self, now_: bool = False) -> None:
+        """Move the plots' time cursors to the slider: at once when ``now_``, else at
+        most every :data:`CURSOR_PERIOD_S` (a last move follows the last change)."""
+        with self._cursor_lock:
+            period = CURSOR_PLAYING_PERIOD_S if self.playing else CURSOR_PERIOD_S
+            wait = self._cursor_at + period - time.monotonic()
+            if not now_ and wait > 0:
+                if self._cursor_timer is None:
+                    self._cursor_timer = threading.Timer(wait, self._push_cursors)
+                    self._cursor_timer.daemon = True
+                    self._cursor_timer.start()
+                return
+        self._push_cursors()
+
+    def _push_cursors(self) -> None:
+        with self._cursor_lock:
+            if self._cursor_timer is not None:
+                self._cursor_timer.cancel()
+                self._cursor_timer = None
+            self._cursor_at = time.monotonic()
+            t = self.time_s
+            for k, fig in list(self.figs.items()):
                 self.plot_handles[k].figure = plots.set_cursor(fig, t)
 
     def set_playing(self, on: bool) -> None:
-        """The one Play / Pause toggle: its label says what a click does, its colour
-        that playback runs."""
+        """The Play / Pause toggle: the button shown says what a click does, green
+        while playback runs."""
         if on and self.s.flight is not None and self.time_s >= self.time_slider.max:
             self.time_slider.value = 0.0
         self.playing = bool(on and self.s.flight is not None)
-        self.play_btn.label = "Pause" if self.playing else "Play"
-        self.play_btn.color = "green" if self.playing else None
+        self.play_btn.visible = not self.playing
+        self.pause_btn.visible = self.playing
         if not self.playing and self.s.flight is not None:
             self.on_time(force_cursor=True)
 

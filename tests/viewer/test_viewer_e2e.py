@@ -1,6 +1,14 @@
 """End to end: the service and the viewer on free ports, the page in headless Debian
 chromium (Playwright, never a browser download), an operator's whole rehearsal.
 
+Besides the rehearsal itself it asserts what makes the display trustworthy (issue 33):
+the camera refits on load, plan and flight and on **Frame the drop** (not while the
+operator moves it); Plan draws the plan the flight starts on (kind, N_C, FAP; issue 28)
+and no FAP before it; the replans default to the active one; plots carry a time cursor
+that follows the slider; the flight survives a campaign and is in the HTML replay;
+inputs are checked while typing and a changed input marks the plan and flight stale;
+an uploaded SRTM tile is seen whole and its drop placed on land.
+
 The service runs as a real process (``foilpath serve``); the viewer runs in this process
 so the test can read each tab's session (what the scene holds) next to what the browser
 shows.  Screenshots go to ``tests/viewer/artifacts/`` (not committed).  Marked ``slow``
@@ -21,8 +29,10 @@ from types import SimpleNamespace
 import httpx
 import numpy as np
 import pytest
+from foilpath_viewer import draw, plots
 from foilpath_viewer.app import ViewerApp
 from foilpath_viewer.session import ViewerConfig
+from foilpath_viewer.tab_fly import same_plan
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
@@ -117,6 +127,28 @@ def click_tab(page, label: str) -> None:
     page.get_by_text(label, exact=True).first.click()
 
 
+def replay_node_names(html: str) -> set[str]:
+    """Scene-node names created in an HTML replay (its embedded viser recording)."""
+    import base64
+
+    import msgspec
+    import zstandard
+
+    b64 = html.split('window.__VISER_EMBED_DATA__="', 1)[1].split('"', 1)[0]
+    raw = base64.b64decode(b64)
+    inner = zstandard.ZstdDecompressor().decompress(
+        raw[8:], max_output_size=int.from_bytes(raw[:8], "little"))
+    n = int.from_bytes(inner[:8], "little")
+    rec = msgspec.msgpack.decode(inner[8:8 + n])
+    return {m[1].get("name") for m in rec["messages"] if isinstance(m[1], dict)}
+
+
+def fill(page, label: str, value) -> None:
+    box = page.get_by_label(label, exact=True)
+    box.fill(str(value))
+    box.press("Tab")
+
+
 def shot(page, name: str) -> None:
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
@@ -132,20 +164,29 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     s = wait_for(lambda: next(iter(viewer.sessions.values()), None), 30, "a session")
     assert s.ready.wait(60), "the sample drop did not load"
     assert s.terrain.id == "waimea-canyon"
-    assert s.client.scene.get_handle_by_name("/terrain/mesh") is not None
-    assert s.client.scene.get_handle_by_name("/drop/wind") is not None
+    scene = s.client.scene
+    assert scene.get_handle_by_name("/terrain/mesh") is not None
+    assert scene.get_handle_by_name("/drop/wind") is not None
+    # Terrains are listed by name; the vocabulary came from the service.
+    assert "waimea-canyon" in s.drop_tab.terrain_dd.options
+    assert s.vocab.fallback_kinds == {"circle", "dubins"} and "gnss-ls" in s.drop_tab.est.options
+    # Framed on load; no final-approach point before a plan (it is the plan's).
+    assert s.layers.frames and s.layers.frames[0] == "load"
+    assert scene.get_handle_by_name("/plan/fap") is None
+    assert scene.get_handle_by_name("/drop/fap") is None
     page.wait_for_timeout(1500)
     shot(page, "01-loaded")
 
     # --- place the target and the hand-off by clicking the canvas ---------------------
+    dt = s.drop_tab
     canvas = page.locator("canvas").first
     box = canvas.bounding_box()
     cx, cy = box["x"] + 0.40 * box["width"], box["y"] + 0.50 * box["height"]
     old_target = (s.drop.target_north_m, s.drop.target_east_m)
     page.get_by_role("button", name="target", exact=True).click()
     page.mouse.click(cx + 0.05 * box["width"], cy)
-    wait_for(lambda: s.last_click is not None, 15, "the target click to reach the session")
-    origin, direction, hit = s.last_click
+    wait_for(lambda: dt.last_click is not None, 15, "the target click to reach the session")
+    origin, direction, hit = dt.last_click
     # The hit lies on the click's ray and on the terrain surface.
     v = hit - origin
     cross = np.linalg.norm(np.cross(v, direction / np.linalg.norm(direction)))
@@ -154,21 +195,37 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     wait_for(lambda: (s.drop.target_north_m, s.drop.target_east_m) != old_target, 5,
              "the target to move")
     assert s.drop.target_north_m == pytest.approx(hit[1], abs=0.01)
-    first = s.last_click
+    first = dt.last_click
     page.get_by_role("button", name="hand-off", exact=True).click()
     page.mouse.click(cx - 0.06 * box["width"], cy + 0.10 * box["height"])
-    wait_for(lambda: s.last_click is not first, 15, "the hand-off click")
-    hit2 = s.last_click[2]
+    wait_for(lambda: dt.last_click is not first, 15, "the hand-off click")
+    hit2 = dt.last_click[2]
     assert s.drop.handoff_north_m == pytest.approx(hit2[1], abs=0.01)
     assert s.drop.handoff_east_m == pytest.approx(hit2[0], abs=0.01)
     page.get_by_role("button", name="off", exact=True).click()
 
+    # --- validation while typing (the service's schema): no wait for Plan ----------------
+    alt0 = s.drop.altitude_m
+    fill(page, "Altitude AGL (m)", -5)
+    wait_for(lambda: s.drop.altitude_m == -5.0, 10, "the altitude edit")
+    page.get_by_text("Altitude AGL (m): must be greater than 0").first.wait_for(timeout=5000)
+    assert s.fly.plan_btn.disabled and s.fly.fly_btn.disabled
+    fill(page, "Altitude AGL (m)", alt0)
+    wait_for(lambda: not dt.problems, 10, "the drop to be valid again")
+    assert not s.fly.plan_btn.disabled
+
     # --- Plan -----------------------------------------------------------------------------
     click_tab(page, "Plan & Fly")
+    n_frames = len(s.layers.frames)
     page.get_by_role("button", name="Plan", exact=True).click()
     wait_for(lambda: s.completed["plan"] == 1, 60, "the plan")
-    scene = s.client.scene
     assert scene.get_handle_by_name("/plan/path") is not None
+    # The FAP drawn is the service's, from the plan.
+    fap = s.plan_doc["final_approach_point"]
+    assert s.plan.fap_local == (fap["north_m"], fap["east_m"])
+    assert np.allclose(scene.get_handle_by_name("/plan/fap").position[:2],
+                       [fap["east_m"], fap["north_m"]], atol=1e-3)
+    assert s.layers.frames[n_frames:] == ["plan"], "the camera refits on a new plan"
     # The service plans the same drop to the same plan (the planner is deterministic).
     with httpx.Client(base_url=service, timeout=60) as http:
         again = http.post("/v1/plan", json=s.drop.to_scenario())
@@ -182,21 +239,35 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     # --- Fly ------------------------------------------------------------------------------
     page.get_by_role("button", name="Fly", exact=True).click()
     wait_for(lambda: s.completed["fly"] == 1, 120, "the flight")
+    assert s.layers.frames[-1] == "fly", "the camera refits on a new flight"
     sim_id = s.result["id"]
     with httpx.Client(base_url=service, timeout=30) as http:
         stored = http.get(f"/v1/simulations/{sim_id}")
         assert stored.status_code == 200
         assert stored.json()["miss_distance_m"] == s.result["miss_distance_m"]
-    for name in ("/flight/track", "/flight/glyph", "/flight/activations", "/flight/impact"):
+    for name in ("/flight/track", "/flight/glyph", "/replans/activations", "/flight/impact",
+                 "/replans/active/path"):
         assert scene.get_handle_by_name(name) is not None, name
-    assert len(s.flight.plans) >= 1
-    for fp in s.flight.plans:
+    fl = s.flight
+    assert len(fl.plans) >= 1
+    # What Plan showed is what Fly started on (issue 28): kind, N_C, FAP.
+    first_plan = s.result["plans"][0]["plan"]
+    plan_matches = same_plan(s.plan_doc, first_plan)
+    # By default only the plan active at the playback time is drawn; "all replans" on
+    # demand.
+    if len(fl.plans) > 1:
+        assert scene.get_handle_by_name(fl.plans[1].layer.path.name) is None
+    s.layers.replans_dd.value = draw.REPLANS_MODES[1]
+    for fp in fl.plans:
         assert scene.get_handle_by_name(fp.layer.path.name) is not None
-    assert s.events_html.content.count("<tr>") >= len(s.flight.plans)
+    s.layers.replans_dd.value = draw.REPLANS_MODES[0]
+    assert scene.get_handle_by_name(fl.plans[-1].layer.path.name) is None or len(fl.plans) == 1
+    assert s.fly.events_html.content.count("<tr") >= len(fl.plans)
+    assert "canopy drawn" in s.fly.fly_md.content and "life size" in s.fly.fly_md.content
     page.wait_for_timeout(800)
     shot(page, "03-flight")
 
-    # --- scrub the time slider ------------------------------------------------------------
+    # --- scrub the time slider: glyph, active plan, table row and plot cursors follow ------
     thumb = page.get_by_role("slider").first
     thumb.scroll_into_view_if_needed()
     tb = thumb.bounding_box()
@@ -204,23 +275,56 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     page.mouse.down()
     page.mouse.move(tb["x"] + tb["width"] / 2 + 150, tb["y"] + tb["height"] / 2, steps=8)
     page.mouse.up()
-    wait_for(lambda: s.time_slider.value > 0.2 * s.flight.duration_s, 10, "the slider to move")
-    t = float(s.time_slider.value)
-    p, q = s.flight.pose_at(t)
+    wait_for(lambda: s.fly.time_s > 0.2 * fl.duration_s, 20, "the slider to move")
+    page.wait_for_timeout(1000)
+    t = s.fly.time_s
+    p, q = fl.pose_at(t)
     glyph = scene.get_handle_by_name("/flight/glyph")
     assert np.allclose(glyph.position, p, atol=1e-3)
     assert np.allclose(np.abs(np.dot(glyph.wxyz, q)), 1.0, atol=1e-6)
+    i = fl.active_plan(t)
+    assert s.fly.active_idx == i and "class='active'" in s.fly.events_html.content
+    active_path = scene.get_handle_by_name("/replans/active/path")
+    assert active_path is not None
+    assert len(s.fly.figs) >= 4
+    for k in s.fly.figs:
+        wait_for(lambda k=k: plots.cursor_of(s.fly.plot_handles[k].figure) == pytest.approx(t),
+                 10, f"the {k} plot's cursor")
+    assert page.locator(".shapelayer path").count() >= 4, "no cursor drawn in the plots"
     page.wait_for_timeout(500)
     shot(page, "04-scrubbed")
-    # Play advances the time at the chosen speed; Pause stops it.
+    # One Play / Pause toggle: the button shown says what a click does.  (At 1x from
+    # early in the flight, so that a slow browser cannot reach the end before Pause.)
+    s.fly.speed_dd.value = "1x"
+    s.fly.time_slider.value = t = round(0.1 * fl.duration_s, 1)
     page.get_by_role("button", name="Play", exact=True).click()
-    wait_for(lambda: s.time_slider.value > t + 2.0, 10, "playback to advance")
+    wait_for(lambda: s.fly.time_s > t + 2.0, 40, "playback to advance")
+    assert s.fly.pause_btn.visible and not s.fly.play_btn.visible and s.fly.playing
     page.get_by_role("button", name="Pause", exact=True).click()
-    wait_for(lambda: not s.playing, 5, "playback to pause")
-    paused_at = float(s.time_slider.value)
+    wait_for(lambda: not s.fly.playing, 40, "playback to pause")
+    paused_at = s.fly.time_s
     page.wait_for_timeout(600)
-    assert float(s.time_slider.value) == paused_at
-    assert np.allclose(glyph.position, s.flight.pose_at(paused_at)[0], atol=1e-3)
+    assert s.fly.time_s == paused_at and s.fly.play_btn.visible and not s.fly.pause_btn.visible
+    assert np.allclose(glyph.position, fl.pose_at(paused_at)[0], atol=1e-3)
+    for k in s.fly.figs:
+        wait_for(lambda k=k: plots.cursor_of(s.fly.plot_handles[k].figure)
+                 == pytest.approx(paused_at), 10, f"the {k} plot's cursor")
+
+    # --- the camera: not refitted while the operator moves it; Frame the drop refits ---------
+    page.mouse.move(box["x"] + 0.5 * box["width"], box["y"] + 0.5 * box["height"])
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.65 * box["width"], box["y"] + 0.45 * box["height"], steps=10)
+    page.mouse.up()
+    wait_for(lambda: s.layers.operator_is_moving_camera(), 20, "the camera to move",
+             interval=0.02)
+    assert not s.layers.frame_drop("plan"), "refitted while the operator orbits"
+    moved = np.asarray(s.client.camera.position)
+    page.get_by_role("button", name="Frame the drop", exact=True).click()
+    wait_for(lambda: s.layers.frames[-1] == "button", 10, "Frame the drop")
+    want, look = draw.camera_pose(s.view)
+    wait_for(lambda: np.allclose(s.client.camera.look_at, look, atol=1.0), 10,
+             "the camera to look at the drop")
+    assert np.linalg.norm(np.asarray(s.client.camera.position) - moved) > 1.0
 
     # --- export the flight from the service ------------------------------------------------
     click_tab(page, "Share")
@@ -231,13 +335,42 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     text = kml.read_text()
     assert "<kml" in text and "altitudeMode" in text
 
-    # --- the HTML replay opens from file:// -------------------------------------------------
+    # --- a tiny campaign: the flight survives it ---------------------------------------------
+    click_tab(page, "Campaign")
+    ct = s.campaign_tab
+    fill(page, "Runs", 3)
+    wait_for(lambda: int(ct.camp_runs.value) == 3, 10, "the run count")
+    fill(page, "Altitude ± (m)", 15)
+    wait_for(lambda: float(ct.d_alt.value) == 15.0, 10, "the altitude dispersion")
+    page.get_by_role("button", name="Run campaign", exact=True).click()
+    wait_for(lambda: ct.campaign is not None, 20, "the campaign to start")
+    wait_for(lambda: s.completed["campaign"] == 1, 150, "the campaign to finish",
+             interval=0.5)
+    assert ct.campaign.status == "done"
+    assert len(s.campaign_layers.impacts) == 3
+    assert scene.get_handle_by_name("/campaign/impacts") is not None
+    assert scene.get_handle_by_name("/campaign/cep90") is not None
+    assert ct.camp_progress.value == pytest.approx(100.0)
+    page.wait_for_timeout(800)
+    shot(page, "05-campaign")
+    click_tab(page, "Plan & Fly")
+    assert s.flight is fl and scene.get_handle_by_name("/flight/track") is not None
+    assert scene.get_handle_by_name("/flight/glyph") is not None
+    assert not s.fly.play_btn.disabled and not s.fly.time_slider.disabled
+
+    # --- the HTML replay holds what the layers show (flight and campaign) -------------------
+    click_tab(page, "Share")
     with page.expect_download(timeout=120_000) as dl:
         page.get_by_role("button", name="Save HTML replay", exact=True).click()
     replay = ARTIFACTS / "replay.html"
+    ARTIFACTS.mkdir(exist_ok=True)
     dl.value.save_as(replay)
     html = replay.read_text()
     assert "__VISER_EMBED_DATA__" in html
+    names = replay_node_names(html)
+    assert {"/terrain/mesh", "/drop/target", "/plan/path", "/flight/track", "/flight/glyph",
+            "/replans/active/path", "/campaign/impacts"} <= names, names
+    assert s.share.last_replay.left_out == ()
     rp = ctx.new_page()
     rp.on("pageerror", lambda e: errors.append(f"replay: {e}"))
     rp.goto(replay.resolve().as_uri())
@@ -252,56 +385,41 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     assert centre.std() > 10.0, f"replay looks blank (std {centre.std():.1f})"
     rp.close()
 
-    # --- a tiny campaign ------------------------------------------------------------------
-    click_tab(page, "Campaign")
-    runs = page.get_by_label("Runs", exact=True)
-    runs.fill("3")
-    runs.press("Tab")
-    wait_for(lambda: int(s.camp_runs.value) == 3, 10, "the run count")
-    page.get_by_role("button", name="Run campaign", exact=True).click()
-    wait_for(lambda: s.campaign is not None, 20, "the campaign to start")
-    wait_for(lambda: s.completed["campaign"] == 1, 150, "the campaign to finish",
-             interval=0.5)
-    assert s.campaign.status == "done"
-    assert len(s.campaign_layers.impacts) == 3
-    assert scene.get_handle_by_name("/campaign/impacts") is not None
-    assert scene.get_handle_by_name("/campaign/cep90") is not None
-    assert s.camp_progress.value == pytest.approx(100.0)
-    page.wait_for_timeout(800)
-    shot(page, "05-campaign")
-
     # --- a bigger campaign, cancelled ---------------------------------------------------------
-    runs.fill("200")
-    runs.press("Tab")
-    wait_for(lambda: int(s.camp_runs.value) == 200, 10, "the run count")
-    first_id = s.campaign.id
+    click_tab(page, "Campaign")
+    fill(page, "Runs", 200)
+    wait_for(lambda: int(ct.camp_runs.value) == 200, 10, "the run count")
+    first_id = ct.campaign.id
     page.get_by_role("button", name="Run campaign", exact=True).click()
-    wait_for(lambda: s.campaign.id != first_id, 20, "the second campaign to start")
+    wait_for(lambda: ct.campaign.id != first_id, 20, "the second campaign to start")
     page.get_by_role("button", name="Cancel campaign", exact=True).click()
     wait_for(lambda: s.completed["campaign"] == 2, 60, "the cancelled campaign", interval=0.3)
-    assert s.campaign.status == "cancelled" and s.campaign.done < 200
+    assert ct.campaign.status == "cancelled" and ct.campaign.done < 200
     with httpx.Client(base_url=service, timeout=10) as http:
-        assert http.get(f"/v1/campaigns/{s.campaign.id}").json()["status"] == "cancelled"
+        assert http.get(f"/v1/campaigns/{ct.campaign.id}").json()["status"] == "cancelled"
 
     # --- a tiny reach map; a click on a cell puts the hand-off there ------------------------
     t_reach = time.monotonic()
+    rt = s.reach_tab
     click_tab(page, "Reach")
-    for label, value, handle in (("Positions per side", 5, s.reach_grid),
-                                 ("Headings", 2, s.reach_hdg)):
-        box_ = page.get_by_label(label, exact=True)
-        box_.fill(str(value))
-        box_.press("Tab")
+    for label, value, handle in (("Positions per side", 5, rt.reach_grid),
+                                 ("Headings", 2, rt.reach_hdg)):
+        fill(page, label, value)
         wait_for(lambda h=handle, v=value: int(h.value) == v, 10, f"the {label} edit")
     page.get_by_role("button", name="Run reach map", exact=True).click()
     wait_for(lambda: s.completed["reach"] == 1, 60, "the reach map", interval=0.3)
-    assert s.reach_job.status == "done" and s.reach_progress.value == pytest.approx(100.0)
+    assert rt.reach_job.status == "done" and rt.reach_progress.value == pytest.approx(100.0)
     rl = s.reach_layer
     assert rl is not None and scene.get_handle_by_name("/reach/tiles") is not None
     assert len(rl.positions) == 25
     assert len(rl.tile_positions) == 25 - rl.counts["off-grid"]
     with httpx.Client(base_url=service, timeout=30) as http:
-        doc = http.get(f"/v1/reach/{s.reach_job.id}/result").json()
+        doc = http.get(f"/v1/reach/{rt.reach_job.id}/result").json()
     assert doc["grid"]["n"] == 5 and len(doc["grid"]["headings_deg"]) == 2
+    # The tiles drape over the terrain as drawn (never under the mesh's own heights).
+    tiles = rl.vertices
+    under = s.mesh_grid.height(tiles[:, 1], tiles[:, 0])
+    assert np.all(tiles[:, 2] >= np.nan_to_num(under, nan=-1e9) - 1e-6)
     page.wait_for_timeout(800)
     shot(page, "05b-reach")
     # The viewer's click path (ray picking on the height grid) with a ray straight down
@@ -311,8 +429,8 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     top = float(s.grid.height_range_m[1]) + 500.0
     click_tab(page, "Drop")
     page.get_by_role("button", name="hand-off", exact=True).click()
-    wait_for(lambda: s.click_target == "hand-off", 5, "hand-off click mode")
-    s._on_scene_click(SimpleNamespace(ray_origin=(cell.east_m + off, cell.north_m - off, top),
+    wait_for(lambda: dt.click_target == "hand-off", 5, "hand-off click mode")
+    dt.on_scene_click(SimpleNamespace(ray_origin=(cell.east_m + off, cell.north_m - off, top),
                                       ray_direction=(0.0, 0.0, -1.0)))
     assert s.drop.handoff_north_m == pytest.approx(cell.north_m, abs=0.01)
     assert s.drop.handoff_east_m == pytest.approx(cell.east_m, abs=0.01)
@@ -320,30 +438,36 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     page.get_by_role("button", name="off", exact=True).click()
     # A bigger map, cancelled from its tab: drawn as far as it got.
     click_tab(page, "Reach")
-    grid_box = page.get_by_label("Positions per side", exact=True)
-    grid_box.fill("21")
-    grid_box.press("Tab")
-    wait_for(lambda: int(s.reach_grid.value) == 21, 10, "the grid edit")
-    first_reach = s.reach_job.id
+    fill(page, "Positions per side", 21)
+    wait_for(lambda: int(rt.reach_grid.value) == 21, 10, "the grid edit")
+    first_reach = rt.reach_job.id
     page.get_by_role("button", name="Run reach map", exact=True).click()
-    wait_for(lambda: s.reach_job.id != first_reach and s.reach_job.status == "running", 20,
+    wait_for(lambda: rt.reach_job.id != first_reach and rt.reach_job.status == "running", 20,
              "the second reach map to run")
     page.get_by_role("button", name="Cancel reach map", exact=True).click()
     wait_for(lambda: s.completed["reach"] == 2, 60, "the cancelled reach map", interval=0.3)
-    assert s.reach_job.status == "cancelled" and s.reach_job.done < 21 * 21 * 2
-    assert s.reach_layer.cancelled and "partial map" in s.reach_md.content
+    assert rt.reach_job.status == "cancelled" and rt.reach_job.done < 21 * 21 * 2
+    assert s.reach_layer.cancelled and "partial map" in rt.reach_md.content
     print(f"\nviewer e2e: reach part {time.monotonic() - t_reach:.1f} s")
 
-    # --- an invalid drop is a notification with the service's reason --------------------------
+    # --- a changed input marks the plan and the flight stale; the file follows the drop ----
     click_tab(page, "Drop")
-    hn = page.get_by_label("Hand-off north (m)", exact=True)
-    hn.fill("999999")
-    hn.press("Tab")
+    fill(page, "Wind speed (m/s)", 6)
+    wait_for(lambda: s.drop.wind_speed_mps == 6.0, 10, "the wind edit")
+    assert s.plan_stale and s.flight_stale
+    assert "Inputs changed: Plan again" in s.fly.plan_md.content
+    assert "Inputs changed: Fly again" in s.fly.fly_md.content
+    assert scene.get_handle_by_name("/plan/labels/stale/text") is not None
+    page.wait_for_timeout(600)
+    shot(page, "08-stale")
+    # An off-grid hand-off is flagged while typing, before any Plan.
+    hn0 = s.drop.handoff_north_m
+    fill(page, "Hand-off north (m)", 999999)
     wait_for(lambda: s.drop.handoff_north_m == 999999.0, 10, "the hand-off edit")
-    click_tab(page, "Plan & Fly")
-    page.get_by_role("button", name="Plan", exact=True).click()
-    page.get_by_text("Invalid drop").first.wait_for(timeout=20_000)
-    assert "handoff" in s.status.content
+    page.get_by_text("Hand-off: off the terrain grid").first.wait_for(timeout=5000)
+    assert s.fly.plan_btn.disabled
+    fill(page, "Hand-off north (m)", hn0)
+    wait_for(lambda: not dt.problems, 10, "the drop to be valid again")
 
     # --- save the scenario and load it back ---------------------------------------------
     click_tab(page, "Share")
@@ -353,15 +477,16 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     dl.value.save_as(saved)
     doc = json.loads(saved.read_text())
     assert doc == s.drop.to_scenario()
+    assert doc["wind"]["speed_mps"] == 6
+    assert doc["name"] != "waimea-canyon-drop" and "6.0" in doc["name"]
+    assert "6.0 m/s" in doc["description"] and "3 m/s" not in doc["description"]
     alt0 = s.drop.altitude_m
     click_tab(page, "Drop")
-    alt = page.get_by_label("Altitude AGL (m)", exact=True)
-    alt.fill(str(alt0 + 55))
-    alt.press("Tab")
+    fill(page, "Altitude AGL (m)", alt0 + 55)
     wait_for(lambda: s.drop.altitude_m == pytest.approx(alt0 + 55), 10, "the altitude edit")
     click_tab(page, "Share")
     loads = s.completed["load"]
-    page.locator(f"[id='file_upload_{s.ul_scn._impl.uuid}']").set_input_files(str(saved))
+    page.locator(f"[id='file_upload_{s.share.ul_scn._impl.uuid}']").set_input_files(str(saved))
     wait_for(lambda: s.completed["load"] == loads + 1, 15, "the scenario to load back")
     assert s.drop.altitude_m == pytest.approx(alt0)
     assert s.drop.to_scenario() == doc
@@ -370,7 +495,7 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     click_tab(page, "Drop")
     big = tmp_path / "N22W160.hgt"
     big.write_bytes(b"\0" * (MAX_UPLOAD + 1))
-    page.locator(f"[id='file_upload_{s.upload_btn._impl.uuid}']").set_input_files(str(big))
+    page.locator(f"[id='file_upload_{dt.upload_btn._impl.uuid}']").set_input_files(str(big))
     page.get_by_text("File too large").first.wait_for(timeout=10_000)
 
     # --- a second tab has its own state ----------------------------------------------------
@@ -380,25 +505,42 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
                   "a second session")
     assert s2.ready.wait(60), "tab 2 did not load"
     assert s2.client.client_id != s.client.client_id
-    tn = page2.get_by_label("Target north (m)", exact=True)
-    tn.fill("123")
-    tn.press("Tab")
+    fill(page2, "Target north (m)", 123)
     wait_for(lambda: s2.drop.target_north_m == 123.0, 10, "tab 2's target edit")
     assert s.drop.target_north_m != 123.0
     assert s2.completed["fly"] == 0 and s.completed["fly"] == 1
-    # A real DEM (an SRTM tile) uploaded in tab 2 becomes tab 2's terrain only.
+    # A real DEM (an SRTM tile, 110 km, its centre in the sea) uploaded in tab 2: seen
+    # whole first, the drop placed on land, the wind kept (speed and direction).
+    wind2 = (s2.drop.wind_speed_mps, s2.drop.wind_from_deg)
     loaded = s2.completed["terrain"]
-    page2.locator(f"[id='file_upload_{s2.upload_btn._impl.uuid}']").set_input_files(str(DEM))
+    page2.locator(f"[id='file_upload_{s2.drop_tab.upload_btn._impl.uuid}']").set_input_files(
+        str(DEM))
     wait_for(lambda: s2.completed["terrain"] == loaded + 1, 120, "the uploaded terrain",
              interval=0.5)
     assert s2.terrain.kind == "uploaded" and s2.terrain.id.startswith("tr_")
     assert s2.client.scene.get_handle_by_name("/terrain/mesh") is not None
     assert s2.drop.terrain == {"uploaded": s2.terrain.id}
+    assert not any(o.startswith("tr_") for o in s2.drop_tab.terrain_dd.options)
+    assert s2.layers.frames[-1] == "overview"
+    g = s2.grid
+    assert g.north_max_m - g.north0_m > 50_000
+    assert float(g.height(0.5 * (g.north0_m + g.north_max_m),
+                          0.5 * (g.east0_m + g.east_max_m))) <= 0.0, "the tile's centre is sea"
+    d2 = s2.drop
+    assert float(g.height(d2.target_north_m, d2.target_east_m)) > 1.0, "target not on land"
+    assert float(g.height(d2.handoff_north_m, d2.handoff_east_m)) > 0.0
+    assert not s2.drop_tab.problems, s2.drop_tab.problems
+    assert (d2.wind_speed_mps, d2.wind_from_deg) == wind2
+    page2.get_by_text("Water on this terrain").first.wait_for(timeout=5000)
     assert s.terrain.id == "waimea-canyon"
     page2.wait_for_timeout(800)
     shot(page2, "07-uploaded-terrain")
     page2.close()
 
+    assert plan_matches, (f"Plan drew {s.plan_doc['kind']} N_C={s.plan_doc['n_curves']} FAP "
+                          f"{s.plan_doc['final_approach_point']}; the flight started on "
+                          f"{first_plan['kind']} N_C={first_plan['n_curves']} FAP "
+                          f"{first_plan['final_approach_point']}")
     assert not errors, errors
     ctx.close()
     print(f"\nviewer e2e: {time.monotonic() - t_start:.1f} s in the browser")

@@ -188,3 +188,4 @@ def test_make_run_refuses_a_taken_port_before_starting_anything(capsys):
         assert launch.main(["--api-port", str(port), "--port", "0"]) == 1
     err = capsys.readouterr().err
     assert f"127.0.0.1:{port} is already in use" in err and "--api-port" in err
+    assert "make run API_PORT=" in err
