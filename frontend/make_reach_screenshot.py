@@ -25,7 +25,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with viewer_page() as (page, s):
-        page.get_by_text("Reach", exact=True).first.click()
+        page.get_by_role("tab", name="Reach", exact=True).first.click()
         t0 = time.monotonic()
         page.get_by_role("button", name="Run reach map", exact=True).click()
         _wait(lambda: s.completed["reach"] == 1, 900, "the reach map")

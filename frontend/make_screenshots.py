@@ -101,7 +101,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with viewer_page() as (page, s):
-        page.get_by_text("Plan & Fly", exact=True).first.click()
+        page.get_by_role("tab", name="Plan & Fly", exact=True).first.click()
         page.get_by_role("button", name="Plan", exact=True).click()
         _wait(lambda: s.completed["plan"] == 1, 60, "the plan")
         page.wait_for_timeout(1500)
@@ -115,7 +115,7 @@ def main() -> int:
         _dismiss_notifications(page)
         page.screenshot(path=str(out / "viewer-flight.png"))
 
-        page.get_by_text("Campaign", exact=True).first.click()
+        page.get_by_role("tab", name="Campaign", exact=True).first.click()
         runs = page.get_by_label("Runs", exact=True)
         runs.fill(str(args.runs))
         runs.press("Tab")

@@ -87,7 +87,7 @@ def camera_pose(view: View, elevation_deg: float = 45.0, azimuth_deg: float = 20
     """Camera position and look-at (world m) framing ``view`` from the given azimuth
     (deg clockwise from north, where the camera stands seen from the target; the default
     stands a little west of south, so north is up the screen) and elevation."""
-    dist = view.size_m * 0.8
+    dist = view.size_m * 1.05
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     offset = np.array([math.sin(az) * math.cos(el), math.cos(az) * math.cos(el),
                        math.sin(el)]) * dist
@@ -477,7 +477,10 @@ def draw_flight(scene, fl: FlightLayers, view: View, glyph_scale: float,
                         color=STALE_RGB if stale else (255, 255, 0),
                         position=tuple(fl.impact + np.array([0, 0, 0.5 * r])))
     if np.all(np.isfinite(fl.impact)):
-        away = _side(fl.target, fl.impact, fallback=(0.7, -0.7))
+        # To the side of the target-impact line: the FAP's label sits along its own
+        # direction from the target, which is often the impact's too.
+        out = _side(fl.target, fl.impact, fallback=(0.7, -0.7))
+        away = np.array([out[1], -out[0], 0.0])
         text = (f"impact, miss {fl.miss_distance_m:.1f} m"
                 + (" — inputs changed: Fly again" if stale else ""))
         leader_label(scene, "/flight/labels/impact", text, fl.impact + [0, 0, r],

@@ -19,8 +19,8 @@ from . import draw
 from .scene_layers import LAYER_NAMES, LAYER_TITLES, clear_layer, draw_layer, drop_zone_view
 
 ORBIT_QUIET_S = 2.0
-"""The operator counts as moving the camera if it moved this recently (s) and not as the
-echo of the viewer's own framing."""
+"""The operator counts as moving the camera if the browser reported it this recently (s)
+somewhere else than where the viewer put it."""
 
 
 def camera_timestamp(camera) -> float:
@@ -43,6 +43,8 @@ class LayerPanel:
         """Why the camera was refitted, in order (``load``, ``plan``, ``fly``,
         ``overview``, ``button``, ``campaign``, ``reach``); tests read it."""
         self._framed_at = 0.0
+        self._framed_pos: np.ndarray | None = None
+        self._framed_look: np.ndarray | None = None
         with gui.add_folder("Layers", expand_by_default=True):
             self.frame_btn = gui.add_button("Frame the drop", hint="point the camera at the "
                                             "target, the hand-off, the plan and the flight")
@@ -89,8 +91,19 @@ class LayerPanel:
 
     # ---------------------------------------------------------------- camera ----------
     def operator_is_moving_camera(self) -> bool:
-        ts = camera_timestamp(self.s.client.camera)
-        return ts > self._framed_at + ORBIT_QUIET_S and time.time() - ts < ORBIT_QUIET_S
+        """The browser reported the camera in the last :data:`ORBIT_QUIET_S` seconds, later
+        than that after the viewer's last refit and away from where that refit put it (the
+        glide to a refit and its echo, however late, are not the operator)."""
+        cam = self.s.client.camera
+        ts = camera_timestamp(cam)
+        if ts == 0.0 or time.time() - ts >= ORBIT_QUIET_S:
+            return False
+        if ts - self._framed_at < ORBIT_QUIET_S:
+            return False  # the camera gliding to the viewer's own refit
+        if self._framed_pos is None:
+            return True
+        off = float(np.linalg.norm(np.asarray(cam.position, dtype=float) - self._framed_pos))
+        return off > 1e-3 * max(1.0, float(np.linalg.norm(self._framed_pos - self._framed_look)))
 
     def frame(self, view: draw.View, reason: str, force: bool = False,
               elevation_deg: float = 45.0) -> bool:
@@ -108,6 +121,8 @@ class LayerPanel:
                               "put it: **Frame the drop** refits it._")
             return False
         draw.frame_camera(cam, view, elevation_deg=elevation_deg)
+        pos, look = draw.camera_pose(view, elevation_deg=elevation_deg)
+        self._framed_pos, self._framed_look = np.asarray(pos), np.asarray(look)
         self._framed_at = time.time()
         self.frames.append(reason)
         return True

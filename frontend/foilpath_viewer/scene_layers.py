@@ -22,8 +22,9 @@ LAYER_NAMES = ("terrain", "drop", "plan", "flight", "replans", "campaign", "reac
 ROOTS = {name: f"/{name}" for name in LAYER_NAMES}
 """The scene-node prefix each layer owns."""
 LAYER_TITLES = {"terrain": "Terrain", "drop": "Drop (target, hand-off, wind)",
-                "plan": "Plan", "flight": "Flight (track, impact, canopy)",
-                "replans": "Replans", "campaign": "Campaign", "reach": "Reach map"}
+                "plan": "Plan (path, FAP)", "flight": "Flight (track, impact, canopy)",
+                "replans": "Replans", "campaign": "Campaign (impacts, CEP)",
+                "reach": "Reach map"}
 
 
 @dataclass(frozen=True)

@@ -178,10 +178,16 @@ class FlyTab:
             return ""
         first = recs[0].get("plan") or {}
         same = same_plan(s.plan_doc, first)
-        return ("  \nThe flight started on the plan drawn by Plan." if same else
-                f"  \n⚠ The flight's first plan ({first.get('kind')} N_C="
+        if same:
+            return "  \nThe flight started on the plan drawn by Plan."
+        fa = s.plan_doc.get("final_approach_point") or {}
+        fb = first.get("final_approach_point") or {}
+        gap = (f", FAP {math.hypot(fa['north_m'] - fb['north_m'], fa['east_m'] - fb['east_m']):.1f}"
+               " m apart" if fa.get("north_m") is not None and fb.get("north_m") is not None
+               else "")
+        return (f"  \n⚠ The flight's first plan ({first.get('kind')} N_C="
                 f"{first.get('n_curves')}) is not the one Plan drew "
-                f"({s.plan_doc.get('kind')} N_C={s.plan_doc.get('n_curves')}).")
+                f"({s.plan_doc.get('kind')} N_C={s.plan_doc.get('n_curves')}{gap}).")
 
     # ---------------------------------------------------------------- playback --------
     def on_time(self, force_cursor: bool = False) -> None:

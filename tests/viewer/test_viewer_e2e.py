@@ -124,7 +124,7 @@ def by_id(page, handle):
 
 
 def click_tab(page, label: str) -> None:
-    page.get_by_text(label, exact=True).first.click()
+    page.get_by_role("tab", name=label, exact=True).first.click()
 
 
 def replay_node_names(html: str) -> set[str]:
