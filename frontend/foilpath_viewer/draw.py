@@ -179,6 +179,16 @@ def terrain_mesh(glb: bytes) -> trimesh.Trimesh:
     return mesh
 
 
+def terrain_surface(glb: bytes):
+    """The surface the terrain GLB draws, as a :class:`~.heights.TriangulatedGrid`
+    (None if its vertices are not a regular grid)."""
+    from .heights import TriangulatedGrid
+
+    loaded = trimesh.load(io.BytesIO(glb), file_type="glb", process=False)
+    mesh = loaded.to_mesh() if isinstance(loaded, trimesh.Scene) else loaded
+    return TriangulatedGrid.from_mesh(mesh.vertices, mesh.faces)
+
+
 def matte_glb(glb: bytes) -> bytes:
     """The GLB with one matte material (metallic 0, roughness 1) on every primitive that
     has none.  three.js gives material-less glTF primitives a fully *metallic* default,
@@ -267,9 +277,12 @@ def draw_scale(scene, view: View, grid: HeightGrid | None) -> None:
         ticks.append([(x, y0 - view.marker_m, z), (x, y0 + view.marker_m, z)])
     scene.add_line_segments("/terrain/scale", np.asarray(ticks, dtype=np.float32),
                             (255, 255, 255), thickness=3.0, thickness_units="screen")
+    # Scene-sized: the scale bar and the north arrow belong to the drop zone's view and
+    # fade out of an overview instead of piling onto the drop's labels.
     scene.add_label("/terrain/scale/label", _length_text(length),
                     position=(x0 + length / 2, y0 + 2 * view.marker_m, z),
-                    anchor="bottom-center", font_screen_scale=1.1)
+                    anchor="bottom-center", font_size_mode="scene",
+                    font_scene_height=1.6 * view.marker_m)
     # North arrow.
     nz = z
     nl = length / 2
@@ -279,7 +292,8 @@ def draw_scale(scene, view: View, grid: HeightGrid | None) -> None:
                      shaft_radius=view.marker_m * 0.25, head_radius=view.marker_m * 0.8,
                      head_length=view.marker_m * 2.0)
     scene.add_label("/terrain/north/label", "N", position=(x0, ny0 + nl + view.marker_m, nz),
-                    anchor="bottom-center", font_screen_scale=1.4)
+                    anchor="bottom-center", font_size_mode="scene",
+                    font_scene_height=2.0 * view.marker_m)
 
 
 def _nice_length(x: float) -> float:
@@ -298,6 +312,10 @@ def _length_text(m: float) -> str:
 STALE_RGB = (150, 150, 150)
 """Colour of a plan or flight drawn for inputs that have changed since."""
 LEADER_RGB = (235, 235, 235)
+LESSER_LABEL_R = 1.6
+"""Height of a lesser label (FAP, wind, plans, CEP circles, the stale note) in marker
+radii, sized in the scene: readable at the framed distance, fading out as the camera
+backs off, so only the target, hand-off and impact labels stay readable from afar."""
 
 
 def leader_label(scene, name: str, text: str, at, offset, *, scene_height_m: float | None = None,
@@ -340,8 +358,9 @@ def draw_drop(scene, view: View, target, handoff, heading_deg: float, wind_from_
     target = np.asarray(target, dtype=float)
     handoff = np.asarray(handoff, dtype=float)
     scene.add_icosphere("/drop/target", radius=r, color=(255, 40, 40), position=tuple(target))
+    # Up and to the west: the CEP50 label goes north-east, the FAP's downwind.
     leader_label(scene, "/drop/labels/target", "target", target + [0, 0, r],
-                 (0.0, 0.0, 3.0 * r))
+                 (-3.0 * r, 0.0, 3.0 * r))
     # Target ground ring (visible from afar).
     ring = np.asarray([[a, b] for a, b in zip(_ring(target, 3 * r)[:-1],
                                               _ring(target, 3 * r)[1:])], dtype=np.float32)
@@ -373,7 +392,8 @@ def draw_drop(scene, view: View, target, handoff, heading_deg: float, wind_from_
     scene.add_arrows("/drop/wind", arrow.astype(np.float32), (255, 255, 255),
                      shaft_radius=0.35 * r, head_radius=1.1 * r, head_length=3.0 * r)
     scene.add_label("/drop/wind/label", wind_text, position=tuple(arrow[0, 0]),
-                    anchor="bottom-center")
+                    anchor="bottom-center", font_size_mode="scene",
+                    font_scene_height=LESSER_LABEL_R * r)
 
 
 def _ring(center, radius, n: int = 48) -> np.ndarray:
@@ -407,7 +427,8 @@ def draw_plan(scene, layer: PlanLayer, view: View, name: str = "/plan",
         scene.add_icosphere(f"{name}/fap", radius=0.7 * r,
                             color=STALE_RGB if stale else (255, 200, 0), position=tuple(fap))
         away = _side(target if target is not None else view.center, fap)
-        leader_label(scene, f"{name}/labels/fap", "FAP", fap, away * 5 * r + [0, 0, r])
+        leader_label(scene, f"{name}/labels/fap", "FAP", fap, away * 5 * r + [0, 0, r],
+                     scene_height_m=LESSER_LABEL_R * r)
     else:
         scene.remove_by_name(f"{name}/fap")
         scene.remove_by_name(f"{name}/labels/fap")
@@ -415,7 +436,7 @@ def draw_plan(scene, layer: PlanLayer, view: View, name: str = "/plan",
         pts = layer.path.points
         mid = pts[len(pts) // 2] if len(pts) else view.center
         leader_label(scene, f"{name}/labels/stale", "plan: inputs changed — Plan again",
-                     mid, (0.0, 0.0, 4 * r))
+                     mid, (0.0, 0.0, 4 * r), scene_height_m=LESSER_LABEL_R * r)
     else:
         scene.remove_by_name(f"{name}/labels/stale")
 
@@ -525,7 +546,8 @@ def draw_replans(scene, fl: FlightLayers, view: View, mode: str, active: int | N
             if fp.reason in LABELLED_REASONS or fp.index == 0:
                 leader_label(scene, f"{fp.layer.path.name}/label",
                              f"{fp.active_t_s:.0f} s {fp.reason}: {fp.layer.title}",
-                             fp.marker, (2 * r, 0.0, 2 * r), scene_height_m=1.4 * r)
+                             fp.marker, (2 * r, 0.0, 2 * r),
+                             scene_height_m=0.8 * LESSER_LABEL_R * r)
     draw_active_replan(scene, fl, view, active, stale)
 
 
@@ -542,7 +564,7 @@ def draw_active_replan(scene, fl: FlightLayers, view: View, i: int | None,
     r = view.marker_m
     leader_label(scene, "/replans/active/label",
                  f"plan #{fp.index} {fp.reason}: {fp.layer.title} (from {fp.active_t_s:.0f} s)",
-                 fp.marker, (-3 * r, 0.0, 3 * r), font_screen_scale=0.85)
+                 fp.marker, (-3 * r, 0.0, 3 * r), scene_height_m=LESSER_LABEL_R * r)
 
 
 def set_pose(frame, fl: FlightLayers, t: float) -> None:
@@ -566,7 +588,8 @@ def draw_campaign(scene, cl: CampaignLayers, view: View) -> None:
         at = np.asarray(c.points[k], dtype=float)
         out = _side(cl.target, at)
         leader_label(scene, f"{c.name}/label", f"{label} {radius:.1f} m", at,
-                     out * 2 * view.marker_m)
+                     out * 4 * view.marker_m + [0.0, 0.0, 2 * view.marker_m],
+                     scene_height_m=LESSER_LABEL_R * view.marker_m)
 
 
 

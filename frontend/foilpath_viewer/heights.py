@@ -324,3 +324,62 @@ def _dilate(mask: np.ndarray, k: int) -> np.ndarray:
         out[:, s:] |= rows[:, :-s]
         out[:, :-s] |= rows[:, s:]
     return out
+
+
+@dataclass(frozen=True)
+class TriangulatedGrid:
+    """The surface a regular-grid triangle mesh draws (the terrain GLB): nodes at
+    ``(north0 + i dn, east0 + j de)`` with heights ``heights_m[i, j]``, each cell split
+    into two planar triangles along its ``(i, j)–(i+1, j+1)`` diagonal (``main``) or the
+    other one.  Between the nodes it departs from the bilinear surface by metres on
+    steep ground (18 m in Waimea Canyon): what is draped over the drawn terrain must
+    follow this surface, not the bilinear one."""
+
+    north0_m: float
+    east0_m: float
+    dn_m: float
+    de_m: float
+    heights_m: np.ndarray
+    main: bool = True
+
+    @classmethod
+    def from_mesh(cls, vertices, faces) -> TriangulatedGrid | None:
+        """The surface of a mesh whose vertices ``(east, north, up)`` form a regular grid
+        (None if they do not)."""
+        v = np.asarray(vertices, dtype=float)
+        xs, ys = np.unique(v[:, 0]), np.unique(v[:, 1])
+        ni, nj = len(ys), len(xs)
+        if ni < 2 or nj < 2 or ni * nj != len(v) or len(faces) == 0:
+            return None
+        dx, dy = np.diff(xs), np.diff(ys)
+        if not (np.allclose(dx, dx[0], rtol=1e-4) and np.allclose(dy, dy[0], rtol=1e-4)):
+            return None
+        order = np.lexsort((v[:, 0], v[:, 1]))        # north-major, east fastest
+        pos = np.empty(len(v), dtype=int)
+        pos[order] = np.arange(len(v))
+        ij = np.stack(np.divmod(pos[np.asarray(faces[0])], nj), axis=-1)
+        rel = {tuple(x) for x in ij - ij.min(axis=0)}
+        return cls(float(ys[0]), float(xs[0]), float(dy[0]), float(dx[0]),
+                   v[order, 2].reshape(ni, nj), main={(0, 0), (1, 1)} <= rel)
+
+    def height(self, north_m, east_m):
+        """Height (m) of the triangulated surface at local points; NaN off the grid."""
+        n = np.asarray(north_m, dtype=float)
+        e = np.asarray(east_m, dtype=float)
+        h = self.heights_m
+        ni, nj = h.shape
+        u = (n - self.north0_m) / self.dn_m
+        w = (e - self.east0_m) / self.de_m
+        inside = (u >= 0) & (u <= ni - 1) & (w >= 0) & (w <= nj - 1)
+        i = np.clip(np.floor(u), 0, ni - 2).astype(int)
+        j = np.clip(np.floor(w), 0, nj - 2).astype(int)
+        fu, fw = u - i, w - j
+        h00, h10, h01, h11 = h[i, j], h[i + 1, j], h[i, j + 1], h[i + 1, j + 1]
+        if self.main:
+            out = np.where(fw >= fu, h00 + fw * (h01 - h00) + fu * (h11 - h01),
+                           h00 + fu * (h10 - h00) + fw * (h11 - h10))
+        else:
+            out = np.where(fu + fw <= 1.0, h00 + fu * (h10 - h00) + fw * (h01 - h00),
+                           h11 + (1 - fu) * (h01 - h11) + (1 - fw) * (h10 - h11))
+        out = np.where(inside, out, np.nan)
+        return float(out) if out.ndim == 0 else out

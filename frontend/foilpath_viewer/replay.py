@@ -93,7 +93,8 @@ class ReplayRenderer:
                     i = fl.active_plan(t)
                     if "replans" in shown and i != active:
                         active = i
-                        draw.draw_active_replan(scene, fl, view, i, c.flight_stale)
+                        draw.draw_active_replan(scene, fl, c.marker_view or view, i,
+                                                c.flight_stale)
             html = serializer.as_html()
             scene.reset()
             return Replay(html, shown, left)

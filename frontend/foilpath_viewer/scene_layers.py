@@ -29,8 +29,9 @@ LAYER_TITLES = {"terrain": "Terrain", "drop": "Drop (target, hand-off, wind)",
 
 @dataclass(frozen=True)
 class SceneContent:
-    """A tab's layers (world m).  ``marker_view`` sizes the drop's markers (the drop
-    zone's view, or the campaign's when its cloud is framed)."""
+    """A tab's layers (world m).  ``marker_view`` sizes the markers and labels of the
+    drop, plan, flight and replans (the drop zone's view, or the campaign's when its cloud
+    is framed)."""
 
     grid: HeightGrid | None = None
     glb: bytes | None = None
@@ -74,24 +75,27 @@ def draw_layer(scene, name: str, c: SceneContent):
     if not c.has(name):
         return None
     view = c.view
+    # Markers are sized for what is framed (the drop zone, or a campaign's cloud).
+    mview = c.marker_view or view
     if name == "terrain":
         draw.draw_terrain(scene, c.glb, c.grid, c.target)
         if view is not None:
             draw.draw_scale(scene, view, c.grid)
     elif name == "drop":
         d = c.drop
-        draw.draw_drop(scene, c.marker_view or view, c.target, c.handoff, d.heading_deg,
+        draw.draw_drop(scene, mview, c.target, c.handoff, d.heading_deg,
                        d.wind_from_deg, layers.wind_label(d.wind_speed_mps,
                                                           d.wind_from_deg % 360),
                        c.handoff_ground_m)
     elif name == "plan":
-        draw.draw_plan(scene, c.plan, view, stale=c.plan_stale, target=c.target)
+        draw.draw_plan(scene, c.plan, mview, stale=c.plan_stale, target=c.target)
     elif name == "flight":
-        glyph = draw.draw_flight(scene, c.flight, view, c.glyph_scale, stale=c.flight_stale)
+        glyph = draw.draw_flight(scene, c.flight, mview, c.glyph_scale,
+                                 stale=c.flight_stale)
         draw.set_pose(glyph, c.flight, c.t_s)
         return glyph
     elif name == "replans":
-        draw.draw_replans(scene, c.flight, view, c.replans_mode, c.active_index,
+        draw.draw_replans(scene, c.flight, mview, c.replans_mode, c.active_index,
                           stale=c.flight_stale)
     elif name == "campaign":
         draw.draw_campaign(scene, c.campaign, c.campaign_view or view)

@@ -87,8 +87,9 @@ class Session:
         # -- state ----------------------------------------------------------------------
         self.terrain: TerrainInfo | None = None
         self.grid: HeightGrid | None = None
-        self.mesh_grid: HeightGrid | None = None
-        """The heights at the mesh's own resolution (the reach tiles drape over both)."""
+        self.mesh_surface = None
+        """The surface the terrain mesh draws (``heights.TriangulatedGrid``): what is
+        draped on the terrain must clear it."""
         self.glb: bytes | None = None
         self.drop = DropSettings()
         self.drop_origin = ""

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from . import draw
 from .drop import DropSettings
 from .heights import land_check
 from .units import ft_from_m, kt_from_mps
@@ -123,8 +124,8 @@ class DropTab:
         info = s.api.terrain(terrain_id)
         grid = s.api.terrain_heights(terrain_id)
         glb = s.api.terrain_mesh(terrain_id)
-        mesh_grid = s.api.terrain_heights(terrain_id, max_nodes=250_000)
-        s.terrain, s.grid, s.glb, s.mesh_grid = info, grid, glb, mesh_grid
+        s.terrain, s.grid, s.glb = info, grid, glb
+        s.mesh_surface = draw.terrain_surface(glb)
         self.terrain_dd.value = self._label_of(info)
         s.clear_results()
         if reset_drop:
@@ -196,7 +197,7 @@ class DropTab:
         s = self.s
         s.set_status(f"Uploading {f.name} ({len(f.content) / 2**20:.1f} MB)…")
         info = s.api.upload_terrain(f.name, f.content)
-        s.notify("Terrain uploaded", f"{f.name} is terrain **{info.name}**")
+        s.notify("Terrain uploaded", f"{f.name} is terrain {info.name}")
         self.load_terrain(info.id, reset_drop=True, overview=True)
         s.set_status(f"Terrain **{info.name}** loaded (seen whole); the drop is at "
                      f"{s.drop.target_north_m:.0f} N, {s.drop.target_east_m:.0f} E m: "

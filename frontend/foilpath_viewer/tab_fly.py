@@ -203,7 +203,8 @@ class FlyTab:
         if i != self.active_idx:
             self.active_idx = i
             if "replans" in s.layers.visible:
-                draw.draw_active_replan(s.client.scene, fl, s.view, i, s.flight_stale)
+                draw.draw_active_replan(s.client.scene, fl, s.marker_view or s.view, i,
+                                        s.flight_stale)
             self.events_html.content = events_table(fl, i)
         p, _ = fl.pose_at(t)
         fp = fl.plans[i] if i is not None else None

@@ -89,13 +89,13 @@ class ReachTab:
         s.completed["reach"] += 1
 
     def ground_fn(self):
-        """Heights the tiles drape on: the higher of the fine grid and the grid at the
-        mesh's own resolution (the drawn mesh departs from the fine grid between its
-        coarser nodes; the tiles must clear what is drawn)."""
+        """Heights the tiles drape on: the higher of the height grid (bilinear) and the
+        surface the terrain mesh draws (planar triangles, metres apart on steep ground):
+        the tiles clear what is drawn."""
         s = self.s
         if s.grid is None:
             return None
-        fine, coarse = s.grid, s.mesh_grid
+        fine, coarse = s.grid, s.mesh_surface
         if coarse is None:
             return fine.height
 

@@ -4,6 +4,7 @@ self-contained HTML replay of what the Layers panel shows."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 from .uploads import guard_upload_size
 
@@ -73,7 +74,8 @@ class ShareTab:
         if s.glb is None:
             raise ValueError("load a terrain first")
         s.set_status("Rendering the HTML replay…")
-        rp = s.renderer.render(s.content(), s.layers.visible)
+        # At the drop zone's scale (the flight is what plays back), whatever the tab frames.
+        rp = s.renderer.render(replace(s.content(), marker_view=None), s.layers.visible)
         self.last_replay = rp
         name = f"{s.drop.name}-replay.html"
         s.client.send_file_download(name, rp.html.encode("utf-8"), save_immediately=True)

@@ -14,7 +14,7 @@ import pytest
 from fastapi.testclient import TestClient
 from foilpath_viewer import layers, plots
 from foilpath_viewer.drop import DropSettings
-from foilpath_viewer.heights import HeightGrid, land_check
+from foilpath_viewer.heights import HeightGrid, TriangulatedGrid, land_check
 from foilpath_viewer.tab_fly import events_table, same_plan
 from foilpath_viewer.validation import Bound, bounds_from_schema, check_drop
 from foilpath_viewer.vocabulary import Vocabulary
@@ -121,3 +121,25 @@ def test_replanning_table_marks_the_active_row_and_plans_compare():
     moved["final_approach_point"]["north_m"] += 1.0
     assert not same_plan(first, moved)
     assert not same_plan(first, {**first, "n_curves": (first.get("n_curves") or 0) + 1})
+
+
+@pytest.mark.parametrize("main", [True, False])
+def test_triangulated_surface_is_the_drawn_mesh(main):
+    rng = np.random.default_rng(3)
+    ni, nj = 4, 5
+    h = rng.uniform(0, 100, (ni, nj))
+    verts = np.array([(10.0 * j - 20.0, 7.0 * i + 5.0, h[i, j]) for i in range(ni)
+                      for j in range(nj)])
+    faces = []
+    for i in range(ni - 1):
+        for j in range(nj - 1):
+            a, b, c, d = i * nj + j, i * nj + j + 1, (i + 1) * nj + j, (i + 1) * nj + j + 1
+            faces += ([(a, b, d), (a, d, c)] if main else [(a, b, c), (b, d, c)])
+    surf = TriangulatedGrid.from_mesh(verts, np.array(faces))
+    assert surf is not None and surf.main == main
+    # Exact at the nodes and at every face's centroid (on the face's plane).
+    assert np.allclose(surf.height(verts[:, 1], verts[:, 0]), verts[:, 2])
+    cen = verts[np.array(faces)].mean(axis=1)
+    assert np.allclose(surf.height(cen[:, 1], cen[:, 0]), cen[:, 2])
+    assert np.isnan(surf.height(-100.0, 0.0))
+    assert TriangulatedGrid.from_mesh(verts[:-1], np.array(faces)) is None

@@ -252,7 +252,8 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     assert len(fl.plans) >= 1
     # What Plan showed is what Fly started on (issue 28): kind, N_C, FAP.
     first_plan = s.result["plans"][0]["plan"]
-    plan_matches = same_plan(s.plan_doc, first_plan)
+    drawn_plan = dict(s.plan_doc)
+    plan_matches = same_plan(drawn_plan, first_plan)
     # By default only the plan active at the playback time is drawn; "all replans" on
     # demand.
     if len(fl.plans) > 1:
@@ -418,7 +419,7 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     assert doc["grid"]["n"] == 5 and len(doc["grid"]["headings_deg"]) == 2
     # The tiles drape over the terrain as drawn (never under the mesh's own heights).
     tiles = rl.vertices
-    under = s.mesh_grid.height(tiles[:, 1], tiles[:, 0])
+    under = s.mesh_surface.height(tiles[:, 1], tiles[:, 0])
     assert np.all(tiles[:, 2] >= np.nan_to_num(under, nan=-1e9) - 1e-6)
     page.wait_for_timeout(800)
     shot(page, "05b-reach")
@@ -537,10 +538,11 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     shot(page2, "07-uploaded-terrain")
     page2.close()
 
-    assert plan_matches, (f"Plan drew {s.plan_doc['kind']} N_C={s.plan_doc['n_curves']} FAP "
-                          f"{s.plan_doc['final_approach_point']}; the flight started on "
-                          f"{first_plan['kind']} N_C={first_plan['n_curves']} FAP "
-                          f"{first_plan['final_approach_point']}")
     assert not errors, errors
     ctx.close()
     print(f"\nviewer e2e: {time.monotonic() - t_start:.1f} s in the browser")
+    # Issue 28: what Plan shows is what Fly starts on (kind, N_C, control points, FAP).
+    assert plan_matches, (f"Plan drew {drawn_plan['kind']} N_C={drawn_plan['n_curves']} FAP "
+                          f"{drawn_plan['final_approach_point']}; the flight started on "
+                          f"{first_plan['kind']} N_C={first_plan['n_curves']} FAP "
+                          f"{first_plan['final_approach_point']}")
