@@ -45,12 +45,10 @@ def _wait(pred, timeout: float, what: str):
 
 
 def _dismiss_notifications(page) -> None:
-    # viser warns about software WebGL in headless chromium; close it for the picture.
-    for btn in page.locator(".mantine-Notification-closeButton").all():
-        try:
-            btn.click(timeout=1000)
-        except Exception:  # noqa: BLE001 - a notification that closed by itself
-            pass
+    # viser warns about software WebGL in headless chromium, and the tab's own notices
+    # come and go: keep them out of the picture.
+    page.add_style_tag(content=".mantine-Notifications-root, [class*='Notifications-root']"
+                               " { display: none !important; }")
     page.wait_for_timeout(400)
 
 
@@ -131,6 +129,10 @@ def main() -> int:
             _wait(lambda h=handle, v=value: float(h.value) == v, 10, label)
         page.get_by_role("button", name="Run campaign", exact=True).click()
         _wait(lambda: s.completed["campaign"] == 1, 900, "the campaign")
+        # The flight stays drawn under the cloud (nothing is dropped); for this picture
+        # the Layers panel hides it and its replans, as an operator would.
+        for name in ("flight", "replans"):
+            s.layers.boxes[name].value = False
         page.wait_for_timeout(2000)
         _dismiss_notifications(page)
         page.screenshot(path=str(out / "viewer-campaign.png"))

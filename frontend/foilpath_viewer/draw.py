@@ -51,6 +51,9 @@ class View:
     size_m: float
     look_at: np.ndarray | None = None
     """Where the camera looks (default: ``center``)."""
+    azimuth_deg: float = 200.0
+    """Where the camera stands, seen from the look-at point (deg clockwise from north;
+    the default a little west of south, so north is up the screen)."""
 
     def __post_init__(self):
         if self.look_at is None:
@@ -82,13 +85,14 @@ def view_of(target_world, points_world=(), min_size_m: float = 300.0) -> View:
     return View(c, size, np.array([mid[0], mid[1], c[2] + 0.25 * max(top, 0.0)]))
 
 
-def camera_pose(view: View, elevation_deg: float = 45.0, azimuth_deg: float = 200.0
+def camera_pose(view: View, elevation_deg: float = 45.0, azimuth_deg: float | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Camera position and look-at (world m) framing ``view`` from the given azimuth
     (deg clockwise from north, where the camera stands seen from the target; the default
     stands a little west of south, so north is up the screen) and elevation."""
-    dist = view.size_m * 1.05
-    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
+    dist = view.size_m * 0.9
+    az_deg = view.azimuth_deg if azimuth_deg is None else azimuth_deg
+    el, az = math.radians(elevation_deg), math.radians(az_deg)
     offset = np.array([math.sin(az) * math.cos(el), math.cos(az) * math.cos(el),
                        math.sin(el)]) * dist
     look = view.look_at
@@ -313,9 +317,10 @@ STALE_RGB = (150, 150, 150)
 """Colour of a plan or flight drawn for inputs that have changed since."""
 LEADER_RGB = (235, 235, 235)
 LESSER_LABEL_R = 1.6
-"""Height of a lesser label (FAP, wind, plans, CEP circles, the stale note) in marker
-radii, sized in the scene: readable at the framed distance, fading out as the camera
-backs off, so only the target, hand-off and impact labels stay readable from afar."""
+"""Height of a lesser label (FAP, wind, the plans of "all replans", CEP circles, the stale
+note) in marker radii, sized in the scene: readable at the framed distance, fading out as
+the camera backs off, so only the target, hand-off, impact and active-plan labels stay
+readable from afar."""
 
 
 def leader_label(scene, name: str, text: str, at, offset, *, scene_height_m: float | None = None,
@@ -564,7 +569,7 @@ def draw_active_replan(scene, fl: FlightLayers, view: View, i: int | None,
     r = view.marker_m
     leader_label(scene, "/replans/active/label",
                  f"plan #{fp.index} {fp.reason}: {fp.layer.title} (from {fp.active_t_s:.0f} s)",
-                 fp.marker, (-3 * r, 0.0, 3 * r), scene_height_m=LESSER_LABEL_R * r)
+                 fp.marker, (-3 * r, 0.0, 3 * r), font_screen_scale=0.8)
 
 
 def set_pose(frame, fl: FlightLayers, t: float) -> None:

@@ -9,7 +9,8 @@ removed by another layer's drawing: each owns its scene-node prefix (:data:`ROOT
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -119,4 +120,14 @@ def drop_zone_view(c: SceneContent) -> draw.View | None:
         pts.append(c.plan.path.points)
     if c.flight is not None:
         pts.append(c.flight.track)
-    return draw.view_of(c.target, pts)
+    view = draw.view_of(c.target, pts)
+    if c.handoff is not None:
+        # Stand beside the hand-off-to-target line, not along it (a flight seen end-on
+        # folds onto itself): of the two sides, the one nearer the default's south-west.
+        dx, dy = (np.asarray(c.target, dtype=float) - np.asarray(c.handoff, dtype=float))[:2]
+        if math.hypot(dx, dy) > 1.0:
+            bearing = math.degrees(math.atan2(dx, dy))
+            sides = [(bearing + 90.0) % 360.0, (bearing - 90.0) % 360.0]
+            az = min(sides, key=lambda a: abs((a - 200.0 + 180.0) % 360.0 - 180.0))
+            view = replace(view, azimuth_deg=az)
+    return view
