@@ -505,8 +505,10 @@ def draw_flight(scene, fl: FlightLayers, view: View, glyph_scale: float,
     if np.all(np.isfinite(fl.impact)):
         # To the side of the target-impact line: the FAP's label sits along its own
         # direction from the target, which is often the impact's too.
-        out = _side(fl.target, fl.impact, fallback=(0.7, -0.7))
-        away = np.array([out[1], -out[0], 0.0])
+        out = _side(fl.target, fl.impact, fallback=(1.0, 0.0))
+        near = float(np.hypot(*(fl.impact - fl.target)[:2])) < 4 * r
+        # Near the target: to the east (the target's label leans west).
+        away = np.array([1.0, 0.0, 0.0]) if near else np.array([out[1], -out[0], 0.0])
         text = (f"impact, miss {fl.miss_distance_m:.1f} m"
                 + (" — inputs changed: Fly again" if stale else ""))
         leader_label(scene, "/flight/labels/impact", text, fl.impact + [0, 0, r],
