@@ -45,12 +45,10 @@ def _wait(pred, timeout: float, what: str):
 
 
 def _dismiss_notifications(page) -> None:
-    # viser warns about software WebGL in headless chromium; close it for the picture.
-    for btn in page.locator(".mantine-Notification-closeButton").all():
-        try:
-            btn.click(timeout=1000)
-        except Exception:  # noqa: BLE001 - a notification that closed by itself
-            pass
+    # viser warns about software WebGL in headless chromium, and the tab's own notices
+    # come and go: keep them out of the picture.
+    page.add_style_tag(content=".mantine-Notifications-root, [class*='Notifications-root']"
+                               " { display: none !important; }")
     page.wait_for_timeout(400)
 
 
@@ -101,7 +99,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with viewer_page() as (page, s):
-        page.get_by_text("Plan & Fly", exact=True).first.click()
+        page.get_by_role("tab", name="Plan & Fly", exact=True).first.click()
         page.get_by_role("button", name="Plan", exact=True).click()
         _wait(lambda: s.completed["plan"] == 1, 60, "the plan")
         page.wait_for_timeout(1500)
@@ -110,18 +108,31 @@ def main() -> int:
 
         page.get_by_role("button", name="Fly", exact=True).click()
         _wait(lambda: s.completed["fly"] == 1, 180, "the flight")
-        s.time_slider.value = round(0.55 * s.flight.duration_s, 1)
+        s.fly.time_slider.value = round(0.55 * s.flight.duration_s, 1)
         page.wait_for_timeout(1500)
         _dismiss_notifications(page)
         page.screenshot(path=str(out / "viewer-flight.png"))
 
-        page.get_by_text("Campaign", exact=True).first.click()
+        page.get_by_role("tab", name="Campaign", exact=True).first.click()
         runs = page.get_by_label("Runs", exact=True)
         runs.fill(str(args.runs))
         runs.press("Tab")
-        _wait(lambda: int(s.camp_runs.value) == args.runs, 10, "the run count")
+        ct = s.campaign_tab
+        _wait(lambda: int(ct.camp_runs.value) == args.runs, 10, "the run count")
+        # The service's default dispersions are none; scatter the drop a little.
+        for label, value, handle in (("Altitude ± (m)", 15, ct.d_alt),
+                                     ("Wind from ± (deg)", 20, ct.d_wdir),
+                                     ("Wind speed ± (m/s)", 1, ct.d_wspd)):
+            box = page.get_by_label(label, exact=True)
+            box.fill(str(value))
+            box.press("Tab")
+            _wait(lambda h=handle, v=value: float(h.value) == v, 10, label)
         page.get_by_role("button", name="Run campaign", exact=True).click()
         _wait(lambda: s.completed["campaign"] == 1, 900, "the campaign")
+        # The flight stays drawn under the cloud (nothing is dropped); for this picture
+        # the Layers panel hides it and its replans, as an operator would.
+        for name in ("flight", "replans"):
+            s.layers.boxes[name].value = False
         page.wait_for_timeout(2000)
         _dismiss_notifications(page)
         page.screenshot(path=str(out / "viewer-campaign.png"))
