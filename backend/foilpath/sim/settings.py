@@ -137,7 +137,7 @@ class ReplanSettings:
 
 @dataclass(frozen=True)
 class TrackingSettings:
-    """The reference the MPC tracks (docs/architecture.md, "closed loop").
+    """The reference the MPC tracks (docs/guidance-profiles.md; settings: docs/settings.md).
 
     Attributes
     ----------
