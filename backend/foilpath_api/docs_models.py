@@ -13,6 +13,24 @@ class _Open(BaseModel):
     model_config = ConfigDict(extra="allow")
 
 
+class ScenarioDocument(_Open):
+    """A scenario file (schema: ``GET /v1/schema/scenario``; as a request body it is the
+    component ``ServiceScenario``)."""
+
+
+class CampaignDocument(_Open):
+    """A campaign file (schema: ``GET /v1/schema/campaign``; as a request body it is the
+    component ``ServiceCampaign``)."""
+
+
+class JsonSchemaDocument(_Open):
+    """A JSON Schema document (draft 2020-12, ``$defs`` inside)."""
+
+
+class ReachResult(_Open):
+    """The reach.json document of a reach map (docs/contracts.md, "Reach map")."""
+
+
 class ErrorItem(BaseModel):
     loc: list[str | int]
     msg: str
@@ -226,3 +244,19 @@ class ReachStatus(BaseModel):
     error: str | None
     params: dict[str, Any]
     summary: dict[str, Any] | None = None
+
+
+class Vocabulary(BaseModel):
+    """The names a client shows or sends, from the core's declarations
+    (``GET /v1/vocabulary``)."""
+
+    plan_kinds: list[str] = Field(description="every kind a plan (and a flight's plans) can "
+                                  "report (foilpath.guidance.plan.PLAN_KINDS)")
+    fallback_kinds: list[str] = Field(description="the plan kinds that are fallbacks "
+                                      "(foilpath.sim.results.FALLBACK_KINDS)")
+    estimator_kinds: list[str] = Field(description="values of a scenario's estimator.kind")
+    gust_models: list[str] = Field(description="values of a scenario's wind.gusts.model")
+    profiles: list[str] = Field(description="guidance profile names (guidance.profile)")
+    campaign_dispersions: dict[str, Any] = Field(
+        description="the dispersions a new campaign starts from, as a campaign file's "
+        "\"dispersions\" object (null: the base scenario's value)")

@@ -19,12 +19,21 @@ from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
 from pydantic_core import PydanticCustomError
 
 from foilpath.campaign import Campaign
-from foilpath.guidance.plan import PlannerConfig
+from foilpath.campaign.spec import MAX_RUNS
 from foilpath.io.terrains import BUILTIN_NAMES
 from foilpath.reach.grid import MAX_ALTITUDE_M, MAX_ALTITUDES, MAX_GRID, MAX_HEADINGS
 from foilpath.scenario import SCENARIO_DIR, Scenario, embedded_scenarios
 from foilpath.scenario import _Model as CoreModel
 
+from .limits import (
+    BY_NAME,
+    LIMIT_TYPE,
+    apply_to_schema,
+    bound_schema,
+    clamp_defaults,
+    limit_errors,
+    service_bound_error,
+)
 from .settings import Settings
 
 TERRAIN_ID_PATTERN = r"^tr_[0-9a-f]{16}$"
@@ -150,10 +159,14 @@ def _clean_loc(loc: tuple) -> list:
     return out
 
 
-def pydantic_errors(exc: ValidationError, where: str = "body") -> list[dict]:
-    """422 entries of a pydantic error, without the input (it may be NaN or huge)."""
+def pydantic_errors(exc: ValidationError, where: str = "body", settings: Settings | None = None,
+                    scenario_loc: tuple = ()) -> list[dict]:
+    """422 entries of a pydantic error, without the input (it may be NaN or huge).  With
+    ``settings``, a core bound on a limited field of the scenario at ``scenario_loc`` that
+    the service limit tightens is reported as the service limit (one limit, one message)."""
     errs = []
-    for e in exc.errors(include_url=False, include_input=False):
+    raw = exc.errors(include_url=False, include_input=settings is not None)
+    for e in raw:
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             msg = "unknown field"
@@ -167,45 +180,12 @@ def pydantic_errors(exc: ValidationError, where: str = "body") -> list[dict]:
                 "]", "").split(".") if p]
         if e["type"] == "forbidden_path" and loc[-1:] == ["terrain"]:
             loc.append("file")
+        if settings is not None:
+            mine = service_bound_error({**e, "loc": loc}, settings, scenario_loc)
+            if mine is not None:
+                errs.append({**mine, "loc": [where, *mine["loc"]]})
+                continue
         errs.append(error([where, *loc], msg, e["type"]))
-    return errs
-
-
-def _limit_errors(sc: Scenario, s: Settings, prefix: list) -> list[dict]:
-    """Values the client gave above (or below) the service's limits.  Defaults are not
-    refused: :func:`core_scenario_doc` brings them within the limits."""
-    errs = []
-    sim, pl, g = sc.simulation, sc.planner, sc.guidance
-    given = sim.model_fields_set
-    if "dt_s" in given and sim.dt_s < s.min_dt_s:
-        errs.append(error([*prefix, "simulation", "dt_s"], f"{sim.dt_s:g} s is below the "
-                          f"service's limit of {s.min_dt_s:g} s (FOILPATH_MIN_DT_S)",
-                          "service_limit"))
-    if "dt_s" in given and sim.dt_s > s.max_dt_s:
-        errs.append(error([*prefix, "simulation", "dt_s"], f"{sim.dt_s:g} s is above the "
-                          f"service's limit of {s.max_dt_s:g} s (FOILPATH_MAX_DT_S; the MPC's "
-                          "Euler model needs dt_s below twice the turn-rate lag)",
-                          "service_limit"))
-    if "max_time_s" in given and sim.max_time_s > s.max_sim_time_s:
-        errs.append(error([*prefix, "simulation", "max_time_s"], f"{sim.max_time_s:g} s is "
-                          f"above the service's limit of {s.max_sim_time_s:g} s "
-                          "(FOILPATH_MAX_SIM_TIME_S)", "service_limit"))
-    if "mpc_horizon_s" in g.model_fields_set and g.mpc_horizon_s > s.max_mpc_horizon_s:
-        errs.append(error([*prefix, "guidance", "mpc_horizon_s"], f"{g.mpc_horizon_s:g} s is "
-                          f"above the service's limit of {s.max_mpc_horizon_s:g} s "
-                          "(FOILPATH_MAX_MPC_HORIZON_S)", "service_limit"))
-    for name in ("total_time_cap_s", "attempt_time_cap_s"):
-        v = getattr(pl, name)
-        if v is not None and v > s.max_total_time_cap_s:
-            errs.append(error([*prefix, "planner", name], f"{v:g} s is above the service's "
-                              f"limit of {s.max_total_time_cap_s:g} s "
-                              "(FOILPATH_MAX_TOTAL_TIME_CAP_S)", "service_limit"))
-    for name in ("max_total_evals", "max_evals"):
-        v = getattr(pl, name)
-        if v is not None and v > s.max_total_evals:
-            errs.append(error([*prefix, "planner", name], f"{v} is above the service's limit "
-                              f"of {s.max_total_evals} (FOILPATH_MAX_TOTAL_EVALS)",
-                              "service_limit"))
     return errs
 
 
@@ -220,8 +200,8 @@ def parse_scenario_body(raw: bytes | str, s: Settings) -> ServiceScenario:
     try:
         sc = ServiceScenario.model_validate_json(raw)
     except ValidationError as exc:
-        raise ApiValidationError(pydantic_errors(exc)) from None
-    errs = _limit_errors(sc, s, ["body"])
+        raise ApiValidationError(pydantic_errors(exc, settings=s)) from None
+    errs = limit_errors(sc, s, ["body"])
     if errs:
         raise ApiValidationError(errs)
     return sc
@@ -229,15 +209,20 @@ def parse_scenario_body(raw: bytes | str, s: Settings) -> ServiceScenario:
 
 def parse_campaign_body(raw: bytes | str, s: Settings, n_methods: int) -> ServiceCampaign:
     """Validation of a campaign body plus the service limits (runs × methods)."""
+    runs_limit = BY_NAME["max_campaign_runs"]
     try:
         c = ServiceCampaign.model_validate_json(raw)
     except ValidationError as exc:
-        raise ApiValidationError(pydantic_errors(exc)) from None
-    errs = _limit_errors(c.base, s, ["body", "base"])
+        errs = pydantic_errors(exc, settings=s, scenario_loc=("base",))
+        for e in errs:  # the core's own bound on runs: the service's limit is the message
+            if e["loc"] == ["body", "runs"] and e["type"] == "less_than_equal":
+                e.update(msg=runs_limit.message(f"more than {MAX_RUNS} runs",
+                                                s.max_campaign_runs), type=LIMIT_TYPE)
+        raise ApiValidationError(errs) from None
+    errs = limit_errors(c.base, s, ["body", "base"])
     if c.runs * n_methods > s.max_campaign_runs:
-        errs.append(error(["body", "runs"], f"{c.runs} runs x {n_methods} method(s) is above "
-                          f"the service's limit of {s.max_campaign_runs} runs "
-                          "(FOILPATH_MAX_CAMPAIGN_RUNS)", "service_limit"))
+        errs.append(error(["body", "runs"], runs_limit.message(
+            f"{c.runs} runs x {n_methods} method(s)", s.max_campaign_runs), LIMIT_TYPE))
     if errs:
         raise ApiValidationError(errs)
     return c
@@ -250,18 +235,17 @@ def parse_reach_body(raw: bytes | str, s: Settings) -> ServiceReach:
     try:
         r = ServiceReach.model_validate_json(raw)
     except ValidationError as exc:
-        raise ApiValidationError(pydantic_errors(exc)) from None
-    errs = _limit_errors(r.scenario, s, ["body", "scenario"])
+        raise ApiValidationError(pydantic_errors(exc, settings=s,
+                                                 scenario_loc=("scenario",))) from None
+    errs = limit_errors(r.scenario, s, ["body", "scenario"])
     if r.cells > s.max_reach_plans:
         n_alt = len(r.altitudes_m or [0.0])
-        errs.append(error(["body", "grid"], f"{r.grid}² positions x {r.headings} headings x "
-                          f"{n_alt} altitude(s) = {r.cells} plans is above the service's "
-                          f"limit of {s.max_reach_plans} (FOILPATH_MAX_REACH_PLANS)",
-                          "service_limit"))
+        errs.append(error(["body", "grid"], BY_NAME["max_reach_plans"].message(
+            f"{r.grid}² positions x {r.headings} headings x {n_alt} altitude(s) = "
+            f"{r.cells} plans", s.max_reach_plans), LIMIT_TYPE))
     if r.fly > s.max_reach_fly:
-        errs.append(error(["body", "fly"], f"{r.fly} flights per position is above the "
-                          f"service's limit of {s.max_reach_fly} (FOILPATH_MAX_REACH_FLY)",
-                          "service_limit"))
+        errs.append(error(["body", "fly"], BY_NAME["max_reach_fly"].message(
+            f"{r.fly} flights per position", s.max_reach_fly), LIMIT_TYPE))
     if errs:
         raise ApiValidationError(errs)
     return r
@@ -274,57 +258,11 @@ def core_scenario_doc(sc: ServiceScenario, terrain_spec: dict, s: Settings) -> d
     limit becomes the limit)."""
     doc = sc.model_dump(mode="json")
     doc["terrain"] = terrain_spec
-    sim, given = doc["simulation"], sc.simulation.model_fields_set
-    if "dt_s" not in given:
-        sim["dt_s"] = min(max(sim["dt_s"], s.min_dt_s), s.max_dt_s)
-    if "max_time_s" not in given:
-        sim["max_time_s"] = min(sim["max_time_s"], s.max_sim_time_s)
-    if "mpc_horizon_s" not in sc.guidance.model_fields_set:
-        doc["guidance"]["mpc_horizon_s"] = min(doc["guidance"]["mpc_horizon_s"],
-                                               s.max_mpc_horizon_s)
-    pl, base = doc["planner"], PlannerConfig()
-    for name, lim in (("total_time_cap_s", s.max_total_time_cap_s),
-                      ("attempt_time_cap_s", s.max_total_time_cap_s),
-                      ("max_total_evals", s.max_total_evals),
-                      ("max_evals", s.max_total_evals)):
-        if pl.get(name) is None and getattr(base, name) > lim:
-            pl[name] = lim
+    clamp_defaults(doc, sc, s)
     return doc
 
 
 # ------------------------------------------------------------------ JSON Schema / OpenAPI
-
-def _number_schema(prop: dict) -> dict:
-    """The numeric branch of a property schema (``anyOf: [number, null]`` for optionals)."""
-    for alt in prop.get("anyOf", []):
-        if alt.get("type") in ("number", "integer"):
-            return alt
-    return prop
-
-
-def _apply_limits(defs: dict, s: Settings) -> None:
-    sim = defs["SimulationSpec"]["properties"]
-    dt = sim["dt_s"]
-    dt.pop("exclusiveMinimum", None)
-    dt["minimum"] = s.min_dt_s
-    dt["maximum"] = min(dt.get("maximum", s.max_dt_s), s.max_dt_s)
-    dt["default"] = min(max(dt.get("default", 0.02), s.min_dt_s), s.max_dt_s)
-    mt = sim["max_time_s"]
-    mt["maximum"] = s.max_sim_time_s
-    mt["default"] = min(mt.get("default", s.max_sim_time_s), s.max_sim_time_s)
-    hz = defs["GuidanceSpec"]["properties"]["mpc_horizon_s"]
-    hz["maximum"] = min(hz.get("maximum", s.max_mpc_horizon_s), s.max_mpc_horizon_s)
-    hz["default"] = min(hz.get("default", s.max_mpc_horizon_s), s.max_mpc_horizon_s)
-    pl = defs["PlannerSpec"]["properties"]
-    for name in ("total_time_cap_s", "attempt_time_cap_s"):
-        b = _number_schema(pl[name])
-        b.pop("maximum", None)
-        b.pop("exclusiveMaximum", None)
-        b["maximum"] = min(s.max_total_time_cap_s, 300.0 if name == "total_time_cap_s" else 60.0)
-    for name in ("max_total_evals", "max_evals"):
-        b = _number_schema(pl[name])
-        b["maximum"] = min(s.max_total_evals, b.get("maximum", s.max_total_evals))
-
 
 def json_schemas(s: Settings, ref_template: str = "#/$defs/{model}") -> dict:
     """JSON Schemas of the service's scenario and campaign files with the service limits.
@@ -341,7 +279,7 @@ def json_schemas(s: Settings, ref_template: str = "#/$defs/{model}") -> dict:
         defs = sch.get("$defs", {})
         if key == "scenario":
             defs["ServiceScenario"] = {k: v for k, v in sch.items() if k != "$defs"}
-        _apply_limits(defs, s)
+        apply_to_schema(defs, s)
         if key == "scenario":
             root = defs.pop("ServiceScenario")
             sch = {**root, "$defs": defs}
@@ -357,8 +295,8 @@ def json_schemas(s: Settings, ref_template: str = "#/$defs/{model}") -> dict:
                           {"type": "string", "enum": embedded_scenarios(),
                            "description": "name of an embedded sample scenario"}],
                 "title": "Base"}
-            runs = sch["properties"]["runs"]
-            runs["maximum"] = min(runs.get("maximum", s.max_campaign_runs), s.max_campaign_runs)
+            bound_schema(sch["properties"]["runs"], BY_NAME["max_campaign_runs"],
+                         s.max_campaign_runs)
         out[key] = sch
     return out
 
@@ -371,8 +309,7 @@ def reach_schema(s: Settings, scenario_ref: str) -> dict:
     sch["properties"]["scenario"] = {"$ref": scenario_ref,
                                      "description": sch["properties"]["scenario"].get(
                                          "description", "")}
-    fly = sch["properties"]["fly"]
-    fly["maximum"] = min(fly.get("maximum", s.max_reach_fly), s.max_reach_fly)
+    bound_schema(sch["properties"]["fly"], BY_NAME["max_reach_fly"], s.max_reach_fly)
     return sch
 
 

@@ -86,16 +86,43 @@ def task_plan(doc: dict) -> dict:
     return out
 
 
-def task_simulate(doc: dict) -> dict:
+def task_simulate(doc: dict) -> dict | bytes:
+    """The simulation result with the service's fields (docs/api.md, "Simulate").  With
+    ``doc["stored"]`` (``{"id", "terrain"}``) the reply is framed: one line of JSON facts
+    the server stores beside the document (``created``, ``miss_distance_m``), a newline,
+    then the stored document: ``id``, ``created``, ``terrain``, the core's result, then
+    ``target``, ``target_ground_elevation_m``, ``height_datum``."""
     from foilpath.sim.closed_loop import simulate
 
     setup, hf = _setup(doc)
     r = simulate(setup)
-    out = r.to_json(with_histories=bool(doc.get("histories", True)))
+    result = r.to_json(with_histories=bool(doc.get("histories", True)))
+    stored = doc.get("stored")
+    out = {} if stored is None else {"id": stored["id"], "created": _now(),
+                                     "terrain": stored["terrain"]}
+    out.update(result)
     out["target"] = {"north_m": float(setup.target_ne[0]), "east_m": float(setup.target_ne[1])}
     out["target_ground_elevation_m"] = setup.target_ground_elevation_m
     out["height_datum"] = _datum(hf)
-    return out
+    if stored is None:
+        return out
+    miss = out.get("miss_distance_m")
+    facts = {"created": out["created"],
+             "miss_distance_m": miss if isinstance(miss, float) and math.isfinite(miss)
+             else None}
+    return finite_json(facts) + b"\n" + finite_json(out)
+
+
+def task_build(doc: dict) -> dict:
+    """Build the scenario as a job will (terrain loaded, terrain-aware checks); ``{}``."""
+    _setup(doc)
+    return {}
+
+
+def _now() -> str:
+    from .store import now
+
+    return now()
 
 
 def task_terrain(doc: dict) -> dict:
@@ -124,7 +151,8 @@ def terrain_summary(hf) -> dict:
             "georef": _finite(json.loads(json.dumps(hf.georef, default=str)))}
 
 
-TASKS = {"plan": task_plan, "simulate": task_simulate, "terrain": task_terrain}
+TASKS = {"plan": task_plan, "simulate": task_simulate, "terrain": task_terrain,
+         "build": task_build}
 
 
 def handle(msg: bytes) -> bytes:
@@ -134,7 +162,8 @@ def handle(msg: bytes) -> bytes:
     doc: dict = {}
     try:
         doc = json.loads(msg)
-        return b"R" + finite_json(TASKS[doc["task"]](doc))
+        out = TASKS[doc["task"]](doc)
+        return b"R" + (out if isinstance(out, bytes) else finite_json(out))
     except ScenarioError as exc:
         return b"E" + json.dumps({"errors": exc.errors, "type": "scenario"}).encode()
     except (ValueError, OSError) as exc:
@@ -144,8 +173,10 @@ def handle(msg: bytes) -> bytes:
         if isinstance(exc, ValueError):
             # the core refused a combination its scenario validation let through (e.g.
             # guidance.mpc_horizon_s shorter than one simulation step): bad input, a 422
-            sys.stderr.write(f"foilpath worker: {doc.get('task')} refused by the core: {exc}\n")
-            return b"E" + json.dumps({"errors": [["(root)", f"the {doc.get('task')} refused "
+            task = doc.get("task")
+            sys.stderr.write(f"foilpath worker: {task} refused by the core: {exc}\n")
+            who = "core" if task == "build" else task
+            return b"E" + json.dumps({"errors": [["(root)", f"the {who} refused "
                                                   f"this scenario: {exc}"]],
                                       "type": "core_value_error"}).encode()
         return b"X" + traceback.format_exc().encode()

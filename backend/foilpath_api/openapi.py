@@ -1,0 +1,89 @@
+"""The OpenAPI document: error responses and request bodies shared by the routers, and the
+post-processing that makes the schema one client generators take whole (docs/api.md,
+"Clients"): named component schemas for every body, no object defaults on model or union
+properties (the default stays in the service and is stated in the description), and the
+service limits as ``minimum``/``maximum``.
+"""
+
+from __future__ import annotations
+
+import json
+
+from fastapi import FastAPI
+from fastapi.openapi.utils import get_openapi
+
+from foilpath.scenario import SCENARIO_DIR
+
+from . import docs_models as dm
+from .models import openapi_components
+
+JSON = "application/json"
+
+_ERROR_TEXTS = {400: "Malformed request", 401: "Missing or wrong bearer token",
+                404: "Unknown id", 409: "Conflict with the resource's state",
+                413: "Body over the size limit", 415: "Body is not JSON",
+                503: "Server busy (header Retry-After)", 504: "Time limit exceeded",
+                500: "Internal error (a bug)"}
+
+
+def error_responses(*codes: int) -> dict:
+    """``responses`` of a route for these error statuses (401 always: the token)."""
+    return {c: {"model": dm.ValidationErrorBody, "description": "Validation error"}
+            if c == 422 else {"model": dm.ErrorBody, "description": _ERROR_TEXTS[c]}
+            for c in (*codes, 401)}
+
+
+def example_scenario() -> dict:
+    return json.loads((SCENARIO_DIR / "paper-nominal.json").read_text())
+
+
+def json_body(ref: str, example: dict | None = None) -> dict:
+    """``openapi_extra`` of a route that reads its JSON body itself (bounded, strict):
+    the body is the component schema ``ref``."""
+    if example is None:
+        example = example_scenario() if ref == "ServiceScenario" else {
+            "name": "example", "base": "paper-nominal", "runs": 2, "seed": 1}
+    return {"requestBody": {"required": True, "content": {JSON: {"schema": {
+        "$ref": f"#/components/schemas/{ref}"}, "example": example}}}}
+
+
+def _describe_default(prop: dict) -> None:
+    """Move an object default of a property whose schema is a model or a union into its
+    description (generators refuse a default on a model property)."""
+    if "default" not in prop or not isinstance(prop["default"], dict | list):
+        return
+    if not any(k in prop for k in ("$ref", "oneOf", "anyOf", "allOf")):
+        return
+    if isinstance(prop["default"], list) and not prop["default"]:
+        return
+    default = prop.pop("default")
+    text = f"Default (applied by the service when the field is left out): " \
+           f"{json.dumps(default, separators=(',', ':'))}."
+    prop["description"] = f"{prop['description'].rstrip()} {text}" if prop.get(
+        "description") else text
+
+
+def clean_components(comps: dict) -> None:
+    """Post-process the component schemas in place (module docstring)."""
+    for sch in comps.values():
+        for prop in (sch.get("properties") or {}).values():
+            _describe_default(prop)
+
+
+def build_openapi(app: FastAPI, settings, token: str | None) -> dict:
+    """The app's OpenAPI document (cached on the app)."""
+    from .routes.terrains import TERRAIN_UPLOAD
+
+    if app.openapi_schema is None:
+        sch = get_openapi(title=app.title, version=app.version,
+                          description=app.description, routes=app.routes)
+        comps = sch.setdefault("components", {}).setdefault("schemas", {})
+        comps.update(openapi_components(settings))
+        comps["TerrainUpload"] = TERRAIN_UPLOAD
+        clean_components(comps)
+        if token:
+            sch["components"]["securitySchemes"] = {
+                "bearer": {"type": "http", "scheme": "bearer"}}
+            sch["security"] = [{"bearer": []}]
+        app.openapi_schema = sch
+    return app.openapi_schema
