@@ -63,11 +63,33 @@ def _describe_default(prop: dict) -> None:
         "description") else text
 
 
+def _int_const_as_enum(prop: dict) -> None:
+    """``const: 1`` (``schema_version``) as ``enum: [1]``: the same values, and a form
+    every generator writes valid code for."""
+    if isinstance(prop.get("const"), int) and not isinstance(prop["const"], bool):
+        prop["enum"] = [prop.pop("const")]
+
+
 def clean_components(comps: dict) -> None:
     """Post-process the component schemas in place (module docstring)."""
     for sch in comps.values():
         for prop in (sch.get("properties") or {}).values():
             _describe_default(prop)
+            _int_const_as_enum(prop)
+
+
+def _one_validation_body(sch: dict) -> None:
+    """FastAPI's default 422 (``HTTPValidationError``) of routes with parameters is the
+    same body as ours: name it ``ValidationErrorBody`` everywhere."""
+    ours = "#/components/schemas/ValidationErrorBody"
+    for ops in sch.get("paths", {}).values():
+        for op in ops.values():
+            body = op.get("responses", {}).get("422", {}).get("content", {}).get(JSON)
+            if body is not None:
+                body["schema"] = {"$ref": ours}
+    comps = sch["components"]["schemas"]
+    comps.pop("HTTPValidationError", None)
+    comps.pop("ValidationError", None)
 
 
 def build_openapi(app: FastAPI, settings, token: str | None) -> dict:
@@ -81,6 +103,7 @@ def build_openapi(app: FastAPI, settings, token: str | None) -> dict:
         comps.update(openapi_components(settings))
         comps["TerrainUpload"] = TERRAIN_UPLOAD
         clean_components(comps)
+        _one_validation_body(sch)
         if token:
             sch["components"]["securitySchemes"] = {
                 "bearer": {"type": "http", "scheme": "bearer"}}
