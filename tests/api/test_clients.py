@@ -159,8 +159,8 @@ def test_typescript_types_check(openapi, tmp_path):
     spec = tmp_path / "openapi.json"
     spec.write_text(json.dumps(openapi))
     r = subprocess.run([str(bin_ / "openapi-typescript"), str(spec), "-o",
-                        str(tmp_path / "api.d.ts"), "--default-non-nullable", "false"], capture_output=True, text=True,
-                       timeout=300)
+                        str(tmp_path / "api.d.ts"), "--default-non-nullable", "false"],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     shutil.copy(TOOLS / "client.ts", tmp_path / "client.ts")
     r = subprocess.run([str(bin_ / "tsc"), "--noEmit", "--strict", "--target", "es2022",
