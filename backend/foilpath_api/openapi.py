@@ -92,6 +92,41 @@ def _one_validation_body(sch: dict) -> None:
     comps.pop("ValidationError", None)
 
 
+_ID = "$response.body#/id"
+LINKS = {
+    # operation: (status, where its answer holds an id, the path parameter, operations)
+    "create_scenario": ("201", _ID, "sid", ("get_scenario", "put_scenario", "delete_scenario",
+                                            "plan_stored", "simulate_stored")),
+    "post_simulate": ("201", _ID, "sim_id", ("get_simulation", "export_simulation",
+                                             "delete_simulation")),
+    "simulate_stored": ("201", _ID, "sim_id", ("get_simulation", "export_simulation",
+                                               "delete_simulation")),
+    "upload_terrain": ("201", _ID, "tid", ("get_terrain", "terrain_mesh", "terrain_heights",
+                                           "delete_terrain")),
+    "list_terrains": ("200", "$response.body#/terrains/0/id", "tid", (
+        "get_terrain", "terrain_mesh", "terrain_heights")),
+    "create_campaign": ("202", _ID, "cid", ("get_campaign", "campaign_runs", "impacts_png",
+                                            "solve_times_png", "resubmit_campaign",
+                                            "cancel_campaign")),
+    "resubmit_campaign": ("202", _ID, "cid", ("get_campaign", "campaign_runs",
+                                              "cancel_campaign")),
+    "create_reach": ("202", _ID, "rid", ("get_reach", "reach_result", "reach_png",
+                                         "cancel_reach")),
+    "samples": ("200", "$response.body#/samples/0/name", "name", ("sample",)),
+    "presets": ("200", "$response.body#/presets/0/name", "name", ("preset",)),
+}
+"""OpenAPI links: which answer gives the id that other operations take, so a client (and
+the schemathesis stateful phase) can follow a created resource to its routes."""
+
+
+def _add_links(sch: dict) -> None:
+    ops = {op["operationId"]: op for item in sch["paths"].values() for op in item.values()}
+    for source, (status, expr, param, targets) in LINKS.items():
+        resp = ops[source]["responses"][status]
+        resp["links"] = {f"{t}": {"operationId": t, "parameters": {param: expr}}
+                         for t in targets}
+
+
 def build_openapi(app: FastAPI, settings, token: str | None) -> dict:
     """The app's OpenAPI document (cached on the app)."""
     from .routes.terrains import TERRAIN_UPLOAD
@@ -104,6 +139,7 @@ def build_openapi(app: FastAPI, settings, token: str | None) -> dict:
         comps["TerrainUpload"] = TERRAIN_UPLOAD
         clean_components(comps)
         _one_validation_body(sch)
+        _add_links(sch)
         if token:
             sch["components"]["securitySchemes"] = {
                 "bearer": {"type": "http", "scheme": "bearer"}}

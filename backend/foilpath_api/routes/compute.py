@@ -84,7 +84,7 @@ async def delete_simulation(svc: ServiceDep, sim_id: IdPath):
     return Response(status_code=204)
 
 
-@router.get("/v1/simulations/{sim_id}/export", tags=["simulate"],
+@router.get("/v1/simulations/{sim_id}/export", tags=["simulate"], response_class=Response,
             responses={200: {"description": "The export file", "content": {
                 "application/vnd.google-earth.kml+xml": {"schema": {
                     "type": "string", "format": "binary"}},

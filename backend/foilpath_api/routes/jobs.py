@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from fastapi import APIRouter, Request
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.responses import FileResponse, JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from .. import docs_models as dm
@@ -163,13 +163,13 @@ async def campaign_runs(svc: ServiceDep, cid: IdPath):
 _NO_PLOT = "campaign {id} has no finished method yet: no {name}"
 
 
-@campaigns.get("/v1/campaigns/{cid}/impacts.png", responses=_PNG)
+@campaigns.get("/v1/campaigns/{cid}/impacts.png", responses=_PNG, response_class=Response)
 async def impacts_png(svc: ServiceDep, cid: IdPath):
     return FileResponse(await run_in_threadpool(
         CAMPAIGN.file, svc, cid, "impacts.png", "plots", _NO_PLOT), media_type="image/png")
 
 
-@campaigns.get("/v1/campaigns/{cid}/solve_times.png", responses=_PNG)
+@campaigns.get("/v1/campaigns/{cid}/solve_times.png", responses=_PNG, response_class=Response)
 async def solve_times_png(svc: ServiceDep, cid: IdPath):
     return FileResponse(await run_in_threadpool(
         CAMPAIGN.file, svc, cid, "solve_times.png", "plots", _NO_PLOT), media_type="image/png")
@@ -213,7 +213,7 @@ async def reach_result(svc: ServiceDep, rid: IdPath):
         REACH.file, svc, rid, "reach.json", "files", _NO_REACH_FILE), media_type=JSON)
 
 
-@reach.get("/v1/reach/{rid}/reach.png", responses=_PNG)
+@reach.get("/v1/reach/{rid}/reach.png", responses=_PNG, response_class=Response)
 async def reach_png(svc: ServiceDep, rid: IdPath):
     return FileResponse(await run_in_threadpool(
         REACH.file, svc, rid, "reach.png", "files", _NO_REACH_FILE), media_type="image/png")

@@ -92,7 +92,7 @@ async def delete_terrain(svc: ServiceDep, tid: IdPath):
     return Response(status_code=204)
 
 
-@router.get("/v1/terrains/{tid}/mesh.glb", responses={
+@router.get("/v1/terrains/{tid}/mesh.glb", response_class=Response, responses={
     200: {"description": "Binary glTF", "content": {"model/gltf-binary": {"schema": {
         "type": "string", "format": "binary"}}}}, **error_responses(404, 422)})
 async def terrain_mesh(svc: ServiceDep, tid: IdPath,

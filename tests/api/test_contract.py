@@ -1,0 +1,150 @@
+"""The published contract of the service (issues 29, 33, 35): the OpenAPI document that
+client generators take whole, the vocabulary route, the limits declared once, the API
+version, and ``/docs`` with local assets only."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import re
+from pathlib import Path
+
+from api_helpers import with_
+
+import foilpath
+from foilpath.campaign.spec import Dispersions
+from foilpath.guidance.plan import PLAN_KINDS
+from foilpath.sim.results import FALLBACK_KINDS
+from foilpath.sim.settings import PROFILES
+from foilpath_api.limits import LIMITS
+from foilpath_api.models import ServiceCampaign
+from foilpath_api.openapi import LINKS
+from foilpath_api.settings import Settings
+
+API_MD = (Path(__file__).resolve().parents[2] / "docs" / "api.md").read_text()
+
+
+def _ops(schema: dict):
+    for path, item in schema["paths"].items():
+        for method, op in item.items():
+            yield method, path, op
+
+
+def test_info_version_is_the_package_version(client):
+    sch = client.get("/openapi.json").json()
+    assert sch["info"]["version"] == foilpath.__version__ == importlib.metadata.version(
+        "foilpath")
+    assert client.get("/healthz").json()["version"] == sch["info"]["version"]
+
+
+def test_every_body_is_a_named_component(client):
+    sch = client.get("/openapi.json").json()
+    comps = sch["components"]["schemas"]
+    for method, path, op in _ops(sch):
+        bodies = [c for c in op.get("requestBody", {}).get("content", {}).values()]
+        for resp in op["responses"].values():
+            bodies += [c for media, c in resp.get("content", {}).items()
+                       if media == "application/json"]
+        for c in bodies:
+            ref = c.get("schema", {}).get("$ref", "")
+            assert ref.startswith("#/components/schemas/"), (method, path, c)
+            assert ref.rsplit("/", 1)[1] in comps
+
+
+def test_no_object_default_on_a_model_or_union_property(client):
+    comps = client.get("/openapi.json").json()["components"]["schemas"]
+    for name, sch in comps.items():
+        for pname, prop in (sch.get("properties") or {}).items():
+            if any(k in prop for k in ("$ref", "oneOf", "anyOf", "allOf")):
+                assert not isinstance(prop.get("default"), dict), (name, pname)
+    terrain = comps["ServiceScenario"]["properties"]["terrain"]
+    assert '{"builtin":"flat"}' in terrain["description"]
+
+
+def test_links_name_real_operations(client):
+    sch = client.get("/openapi.json").json()
+    ids = {op["operationId"] for _, _, op in _ops(sch)}
+    assert set(LINKS) <= ids
+    for source, (*_, targets) in LINKS.items():
+        assert set(targets) <= ids, source
+    assert len(ids) == len(list(_ops(sch)))  # operation ids are unique
+
+
+def test_vocabulary_comes_from_the_core(client):
+    r = client.get("/v1/vocabulary")
+    assert r.status_code == 200
+    v = r.json()
+    assert set(v) == {"plan_kinds", "fallback_kinds", "estimator_kinds", "gust_models",
+                      "profiles", "campaign_dispersions"}
+    assert v["plan_kinds"] == list(PLAN_KINDS) and "homing" in v["plan_kinds"]
+    assert v["fallback_kinds"] == list(FALLBACK_KINDS)
+    assert v["profiles"] == list(PROFILES)
+    assert v["estimator_kinds"] == ["true", "moving-average", "gnss-ls"]
+    assert v["gust_models"] == ["none", "dryden", "paper"]
+    d = v["campaign_dispersions"]
+    assert Dispersions.model_validate(d) == Dispersions()
+    camp = ServiceCampaign.model_validate({"base": "paper-nominal", "runs": 1,
+                                           "dispersions": d})  # a campaign's dispersions
+    assert camp.dispersions == Dispersions()
+    sch = client.get("/openapi.json").json()["components"]["schemas"]
+    assert "Vocabulary" in sch
+    assert "/v1/vocabulary" in API_MD
+
+
+def test_each_limit_is_declared_once_and_published(client):
+    lim = client.get("/v1/limits").json()
+    for x in LIMITS:
+        assert x.name in Settings.model_fields
+        assert x.name in lim
+        assert f"`{x.env}`" in API_MD, x.env
+        row = re.search(rf"\| `{x.env}` \| `([^`]+)` \|", API_MD)
+        assert row and float(row.group(1)) == float(x.default), x.env
+
+
+def test_one_campaign_runs_limit_one_message(client):
+    msgs = []
+    for runs in (20_000, 200_000):
+        r = client.post("/v1/campaigns", json={"base": "paper-nominal", "runs": runs})
+        assert r.status_code == 422
+        d = r.json()["detail"][0]
+        assert d["loc"] == ["body", "runs"] and d["type"] == "service_limit"
+        msgs.append(d["msg"])
+    for m in msgs:
+        assert "limit of 10000 runs (FOILPATH_MAX_CAMPAIGN_RUNS)" in m, m
+        assert "100000" not in m.replace("more than 100000 runs", "")
+
+
+def test_core_bound_beyond_a_service_limit_is_the_service_limit(client, nominal):
+    r = client.post("/v1/plan", json=with_(nominal, "simulation.dt_s", 0.5))
+    d = r.json()["detail"][0]
+    assert d["type"] == "service_limit" and "0.1 s (FOILPATH_MAX_DT_S" in d["msg"]
+    r = client.post("/v1/plan", json=with_(nominal, "planner.total_time_cap_s", 400.0))
+    d = r.json()["detail"][0]
+    assert d["type"] == "service_limit" and "FOILPATH_MAX_TOTAL_TIME_CAP_S" in d["msg"]
+
+
+def test_schema_bounds_follow_the_core_where_it_is_tighter(tmp_path):
+    from api_helpers import make_settings
+
+    from foilpath_api.models import json_schemas
+
+    s = make_settings(tmp_path, max_total_time_cap_s=100.0)
+    pl = json_schemas(s)["scenario"]["$defs"]["PlannerSpec"]["properties"]
+    num = [a for a in pl["attempt_time_cap_s"]["anyOf"] if a.get("type") == "number"][0]
+    tot = [a for a in pl["total_time_cap_s"]["anyOf"] if a.get("type") == "number"][0]
+    assert num["maximum"] == 60.0 and tot["maximum"] == 100.0  # core 60; limit 100 < 300
+
+
+def test_docs_load_local_assets_only(client):
+    r = client.get("/docs")
+    assert r.status_code == 200 and "swagger" in r.text.lower()
+    refs = re.findall(r'(?:src|href)="([^"]+)"', r.text)
+    refs += re.findall(r"url: '([^']+)'", r.text)
+    assert refs
+    for ref in refs:
+        assert not re.match(r"^(https?:)?//", ref), ref
+    assets = [u for u in refs if u.startswith("/docs/static/")]
+    assert len(assets) >= 3
+    for u in assets:
+        a = client.get(u)
+        assert a.status_code == 200 and len(a.content) > 500, u
+    assert "https://" not in r.text.split("<script>")[-1].split("</script>")[0]
