@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
@@ -238,6 +239,7 @@ def parse_reach_body(raw: bytes | str, s: Settings) -> ServiceReach:
         raise ApiValidationError(pydantic_errors(exc, settings=s,
                                                  scenario_loc=("scenario",))) from None
     errs = limit_errors(r.scenario, s, ["body", "scenario"])
+    r = _reach_within_limit(r, s.max_reach_plans)
     if r.cells > s.max_reach_plans:
         n_alt = len(r.altitudes_m or [0.0])
         errs.append(error(["body", "grid"], BY_NAME["max_reach_plans"].message(
@@ -249,6 +251,29 @@ def parse_reach_body(raw: bytes | str, s: Settings) -> ServiceReach:
     if errs:
         raise ApiValidationError(errs)
     return r
+
+
+def _fit(start: int, low: int, fits) -> int:
+    """The largest n in [low, start] with fits(n), else ``low``."""
+    for n in range(start, low - 1, -1):
+        if fits(n):
+            return n
+    return low
+
+
+def _reach_within_limit(r: ServiceReach, max_plans: int) -> ServiceReach:
+    """``r`` with a ``grid`` (then ``headings``) the client left to its default made small
+    enough for ``max_plans`` plans, as every default is brought within the limits; a
+    given value is never changed (and then refused if too large)."""
+    n_alt = len(r.altitudes_m or [0.0])
+    given = r.model_fields_set
+    upd = {}
+    if "grid" not in given and r.cells > max_plans:
+        upd["grid"] = _fit(r.grid, 2, lambda n: n * n * r.headings * n_alt <= max_plans)
+    grid = upd.get("grid", r.grid)
+    if "headings" not in given and grid ** 2 * r.headings * n_alt > max_plans:
+        upd["headings"] = _fit(r.headings, 1, lambda k: grid ** 2 * k * n_alt <= max_plans)
+    return r.model_copy(update=upd) if upd else r
 
 
 def core_scenario_doc(sc: ServiceScenario, terrain_spec: dict, s: Settings) -> dict:
@@ -310,6 +335,17 @@ def reach_schema(s: Settings, scenario_ref: str) -> dict:
                                      "description": sch["properties"]["scenario"].get(
                                          "description", "")}
     bound_schema(sch["properties"]["fly"], BY_NAME["max_reach_fly"], s.max_reach_fly)
+    # what the plan-count limit implies for each field alone (the others at their least)
+    props, lim = sch["properties"], s.max_reach_plans
+    d = _reach_within_limit(ServiceReach.model_construct(
+        _fields_set={"scenario"}, scenario=None, grid=props["grid"]["default"], headings=props["headings"]["default"],
+        altitudes_m=None), lim)
+    props["grid"]["maximum"] = max(2, min(props["grid"]["maximum"], math.isqrt(lim)))
+    props["grid"]["default"] = d.grid
+    props["headings"]["maximum"] = max(1, min(props["headings"]["maximum"], lim // 4))
+    props["headings"]["default"] = d.headings
+    alts = next(a for a in props["altitudes_m"]["anyOf"] if a.get("type") == "array")
+    alts["maxItems"] = max(1, min(alts["maxItems"], lim // 4))
     return sch
 
 

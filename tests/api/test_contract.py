@@ -148,3 +148,27 @@ def test_docs_load_local_assets_only(client):
         a = client.get(u)
         assert a.status_code == 200 and len(a.content) > 500, u
     assert "https://" not in r.text.split("<script>")[-1].split("</script>")[0]
+
+
+def test_reach_defaults_are_brought_within_the_plan_limit(tmp_path, nominal):
+    import json
+
+    from api_helpers import make_settings
+
+    from foilpath_api.models import ApiValidationError, parse_reach_body, reach_schema
+
+    s = make_settings(tmp_path, max_reach_plans=16)
+    r = parse_reach_body(json.dumps({"scenario": nominal}), s)
+    assert (r.grid, r.headings) == (2, 4) and r.cells == 16  # defaults 41, 8: too many
+    props = reach_schema(s, "#/x")["properties"]
+    assert props["grid"]["default"] == 2 and props["grid"]["maximum"] == 4
+    assert props["headings"]["default"] == 4 and props["headings"]["maximum"] == 4
+    r = parse_reach_body(json.dumps({"scenario": nominal, "grid": 3}), s)
+    assert (r.grid, r.headings) == (3, 1)  # the default headings shrink, the grid stays
+    try:  # given values are never changed: refused
+        parse_reach_body(json.dumps({"scenario": nominal, "grid": 3, "headings": 2}), s)
+        raise AssertionError("3² x 2 headings passed a limit of 16 plans")
+    except ApiValidationError as exc:
+        assert exc.errors[0]["loc"] == ["body", "grid"]
+    full = reach_schema(make_settings(tmp_path), "#/x")["properties"]
+    assert (full["grid"]["default"], full["headings"]["default"]) == (41, 8)
