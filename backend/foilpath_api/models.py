@@ -23,7 +23,7 @@ from foilpath.campaign import Campaign
 from foilpath.campaign.spec import MAX_RUNS
 from foilpath.io.terrains import BUILTIN_NAMES
 from foilpath.reach.grid import MAX_ALTITUDE_M, MAX_ALTITUDES, MAX_GRID, MAX_HEADINGS
-from foilpath.scenario import SCENARIO_DIR, Scenario, embedded_scenarios
+from foilpath.scenario import SCENARIO_DIR, Scenario, embedded_scenarios, reference_kinematics
 from foilpath.scenario import _Model as CoreModel
 
 from .limits import (
@@ -221,6 +221,9 @@ def parse_campaign_body(raw: bytes | str, s: Settings, n_methods: int) -> Servic
                                                 s.max_campaign_runs), type=LIMIT_TYPE)
         raise ApiValidationError(errs) from None
     errs = limit_errors(c.base, s, ["body", "base"])
+    if "runs" not in c.model_fields_set and c.runs * n_methods > s.max_campaign_runs:
+        # runs left to its default: brought within the limit like every default
+        c = c.model_copy(update={"runs": max(1, s.max_campaign_runs // n_methods)})
     if c.runs * n_methods > s.max_campaign_runs:
         errs.append(error(["body", "runs"], runs_limit.message(
             f"{c.runs} runs x {n_methods} method(s)", s.max_campaign_runs), LIMIT_TYPE))
@@ -289,6 +292,20 @@ def core_scenario_doc(sc: ServiceScenario, terrain_spec: dict, s: Settings) -> d
 
 # ------------------------------------------------------------------ JSON Schema / OpenAPI
 
+def _reachable_altitude(defs: dict, s: Settings) -> None:
+    """The hand-off altitude the ``simulation.max_time_s`` limit allows: the scenario check
+    refuses ``altitude_m / v_z > max_time_s`` (the reference vehicle's sink rate), so no
+    altitude above ``v_z × FOILPATH_MAX_SIM_TIME_S`` can pass; the schema says so."""
+    alt = defs["Handoff"]["properties"]["altitude_m"]
+    top = math.floor(reference_kinematics().v_z_mps * s.max_sim_time_s * 1000.0) / 1000.0
+    if top < alt.get("maximum", math.inf):
+        alt["maximum"] = top
+        alt["description"] = (f"m above the target's ground; at most {top:g} m: the "
+                              "reference vehicle's sink rate times the service's limit on "
+                              "simulation.max_time_s (FOILPATH_MAX_SIM_TIME_S), and at most "
+                              "v_z x simulation.max_time_s of the scenario")
+
+
 def json_schemas(s: Settings, ref_template: str = "#/$defs/{model}") -> dict:
     """JSON Schemas of the service's scenario and campaign files with the service limits.
 
@@ -305,6 +322,7 @@ def json_schemas(s: Settings, ref_template: str = "#/$defs/{model}") -> dict:
         if key == "scenario":
             defs["ServiceScenario"] = {k: v for k, v in sch.items() if k != "$defs"}
         apply_to_schema(defs, s)
+        _reachable_altitude(defs, s)
         if key == "scenario":
             root = defs.pop("ServiceScenario")
             sch = {**root, "$defs": defs}
@@ -338,8 +356,8 @@ def reach_schema(s: Settings, scenario_ref: str) -> dict:
     # what the plan-count limit implies for each field alone (the others at their least)
     props, lim = sch["properties"], s.max_reach_plans
     d = _reach_within_limit(ServiceReach.model_construct(
-        _fields_set={"scenario"}, scenario=None, grid=props["grid"]["default"], headings=props["headings"]["default"],
-        altitudes_m=None), lim)
+        _fields_set={"scenario"}, scenario=None, grid=props["grid"]["default"],
+        headings=props["headings"]["default"], altitudes_m=None), lim)
     props["grid"]["maximum"] = max(2, min(props["grid"]["maximum"], math.isqrt(lim)))
     props["grid"]["default"] = d.grid
     props["headings"]["maximum"] = max(1, min(props["headings"]["maximum"], lim // 4))

@@ -172,3 +172,24 @@ def test_reach_defaults_are_brought_within_the_plan_limit(tmp_path, nominal):
         assert exc.errors[0]["loc"] == ["body", "grid"]
     full = reach_schema(make_settings(tmp_path), "#/x")["properties"]
     assert (full["grid"]["default"], full["headings"]["default"]) == (41, 8)
+
+
+def test_campaign_runs_left_to_default_are_brought_within_the_limit(tmp_path):
+    from api_helpers import make_settings
+
+    from foilpath_api.models import parse_campaign_body
+
+    s = make_settings(tmp_path, max_campaign_runs=3)
+    assert parse_campaign_body('{"base": "paper-nominal"}', s, 1).runs == 3  # default 100
+    assert parse_campaign_body('{"base": "paper-nominal"}', s, 2).runs == 1
+
+
+def test_handoff_altitude_bound_follows_the_time_limit(tmp_path, nominal):
+    from api_helpers import make_settings
+
+    from foilpath.scenario import reference_kinematics
+    from foilpath_api.models import json_schemas
+
+    s = make_settings(tmp_path, max_sim_time_s=60.0)
+    alt = json_schemas(s)["scenario"]["$defs"]["Handoff"]["properties"]["altitude_m"]
+    assert alt["maximum"] <= 60.0 * reference_kinematics().v_z_mps < alt["maximum"] + 0.01
