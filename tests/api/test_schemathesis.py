@@ -6,7 +6,14 @@ Kept small (few examples per operation, derandomized) so it runs in seconds.  Th
 here has small service limits, which its schema states, so generated scenarios are cheap
 to plan and fly.  ``positive_data_acceptance`` also accepts 422: a schema-valid scenario
 can still fail a check JSON Schema cannot state (target or hand-off off the terrain
-grid, hand-off below the ground, an uploaded terrain id that does not exist)."""
+grid, hand-off below the ground, an uploaded terrain id that does not exist).
+
+Real ids (issue 28): a random id only ever gets a 404, so two of every three positive cases
+of an operation with an id in its path use the id of a real resource (a stored scenario,
+a simulation, an uploaded terrain, a campaign, a reach map), created on first use and
+again after a DELETE; each such operation must get at least one answer other than 404.
+The OpenAPI links (``foilpath_api.openapi.LINKS``) do the same for schemathesis' stateful
+phase in a full ``st run``."""
 
 from __future__ import annotations
 
@@ -14,6 +21,7 @@ import atexit
 import shutil
 import tempfile
 from collections import Counter
+from pathlib import Path
 
 import pytest
 import schemathesis
@@ -21,6 +29,7 @@ from api_helpers import make_settings
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
 from schemathesis.config import SchemathesisConfig
+from schemathesis.core.parameters import ParameterLocation
 
 from foilpath_api.app import create_app
 
@@ -62,6 +71,68 @@ class _OwnLifespan:
 
 
 CALLS: Counter = Counter()
+SMALL = {"name": "fuzz-small", "handoff": {"north_m": 300.0, "east_m": -200.0,
+                                           "altitude_m": 150.0, "heading_deg": 90.0},
+         "wind": {"speed_mps": 3.0, "from_deg": 270.0}}
+_REAL: dict = {}
+_POSITIVE: Counter = Counter()
+
+
+def _create(client, param: str) -> str:
+    if param == "sid":
+        return client.post("/v1/scenarios", json=SMALL).json()["id"]
+    if param == "sim_id":
+        return client.post("/v1/simulate?histories=false", json=SMALL).json()["id"]
+    if param == "tid":
+        from api_helpers import write_geotiff
+
+        tif = Path(_DATA) / "fuzz.tif"
+        write_geotiff(tif)
+        r = client.post("/v1/terrains", files={"file": ("fuzz.tif", tif.read_bytes())})
+        return r.json()["id"]
+    if param == "cid":
+        return client.post("/v1/campaigns", json={"base": SMALL, "runs": 1}).json()["id"]
+    if param == "rid":
+        return client.post("/v1/reach", json={"scenario": SMALL, "grid": 2,
+                                              "headings": 1}).json()["id"]
+    raise KeyError(param)
+
+
+_COLLECTION = {"sid": "scenarios", "sim_id": "simulations", "tid": "terrains",
+               "cid": "campaigns", "rid": "reach"}
+
+
+def _real_id(param: str) -> str:
+    """The id of a real resource for a path parameter (made again once deleted)."""
+    client = TestClient(APP)  # no lifespan: the module fixture's pool serves it
+    rid = _REAL.get(param)
+    if rid is None or client.get(f"/v1/{_COLLECTION[param]}/{rid}").status_code == 404:
+        rid = _REAL[param] = _create(client, param)
+    return rid
+
+
+def _use_real_ids(case) -> None:
+    params = case.path_parameters or {}
+    ids = [p for p in params if p in _COLLECTION]
+    if not ids or case.meta is None or case.meta.is_negative_at(ParameterLocation.PATH):
+        return
+    key = f"{case.method} {case.path}"
+    _POSITIVE[key] += 1
+    if _POSITIVE[key] % 3:  # two in three
+        for p in ids:
+            params[p] = _real_id(p)
+
+
+@pytest.fixture(autouse=True)
+def _reached_a_real_resource(request):
+    """After an operation's test: one with an id in its path got an answer besides 404."""
+    yield
+    label = request.node.name.partition("[")[2].rstrip("]")
+    if "{" not in label or not any(f"{{{p}}}" in label for p in _COLLECTION):
+        return
+    got = {st for (op, st), n in CALLS.items() if op == label}
+    if got and got <= {404}:
+        pytest.fail(f"{label} only ever answered 404: {sorted(got)}")
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -71,8 +142,11 @@ def _running_app():
     statuses = Counter()
     for (_, status), n in CALLS.items():
         statuses[status] += n
-    print(f"\nschemathesis: {sum(CALLS.values())} calls over {len({k[0] for k in CALLS})} "
-          f"operations; status codes {dict(sorted(statuses.items()))}")
+    ops = {k[0] for k in CALLS}
+    real = {op for op, st in CALLS if st != 404}
+    print(f"\nschemathesis: {sum(CALLS.values())} calls over {len(ops)} operations "
+          f"({len(real)} with an answer other than 404); status codes "
+          f"{dict(sorted(statuses.items()))}")
 
 
 # (schemathesis.pytest.from_fixture trips over pytest 9's node ids: the schema is loaded
@@ -85,5 +159,6 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", _OwnLifespan(APP),
 @settings(deadline=None, derandomize=True, database=None,
           suppress_health_check=list(HealthCheck))
 def test_api(case):
+    _use_real_ids(case)
     response = case.call_and_validate()
     CALLS[(f"{case.method} {case.path}", response.status_code)] += 1
