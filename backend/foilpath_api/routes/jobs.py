@@ -1,7 +1,8 @@
 """Job routes: campaigns (``/v1/campaigns``) and reach maps (``/v1/reach``), one module for
 both kinds of job of :mod:`foilpath_api.campaigns` (docs/api.md, "Campaigns", "Reach
 maps").  A :class:`JobKind` says where a kind's rows live and how its status reads; the
-status and cancel routes are made from it once per kind, not copied.
+status, cancel and result-file routes of both kinds are thin wrappers of one code path
+(:func:`job_status`, :func:`job_cancel`, :meth:`JobKind.file`), not copies.
 """
 
 from __future__ import annotations
