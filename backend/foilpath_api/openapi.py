@@ -104,7 +104,7 @@ LINKS = {
     "upload_terrain": ("201", _ID, "tid", ("get_terrain", "terrain_mesh", "terrain_heights",
                                            "delete_terrain")),
     "list_terrains": ("200", "$response.body#/terrains/0/id", "tid", (
-        "get_terrain", "terrain_mesh", "terrain_heights")),
+        "get_terrain", "terrain_mesh", "terrain_heights", "delete_terrain")),
     "create_campaign": ("202", _ID, "cid", ("get_campaign", "campaign_runs", "impacts_png",
                                             "solve_times_png", "resubmit_campaign",
                                             "cancel_campaign")),

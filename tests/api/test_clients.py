@@ -135,6 +135,11 @@ def test_generated_client_calls(live, generated):
     assert st.status.value == "done" and st.done == st.total == 2, st
     runs = from_api("campaigns.campaign_runs").sync(cid=acc.id, client=client)
     assert len(runs.runs) == 2
+    png = from_api("campaigns.impacts_png").sync_detailed(cid=acc.id, client=client)
+    assert png.status_code == 200 and png.content[:4] == b"\x89PNG"
+    csv = from_api("simulate.export_simulation").sync_detailed(
+        sim_id=sim.id, client=client, format_=models.ExportSimulationFormat.CSV)
+    assert csv.status_code == 200 and b"kind,index,t_s" in csv.content
 
     missing = from_api("reach.get_reach").sync_detailed(rid="rc_0000000000000000",
                                                          client=client)

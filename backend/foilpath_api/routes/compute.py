@@ -88,7 +88,11 @@ async def delete_simulation(svc: ServiceDep, sim_id: IdPath):
             responses={200: {"description": "The export file", "content": {
                 "application/vnd.google-earth.kml+xml": {"schema": {
                     "type": "string", "format": "binary"}},
-                "application/geo+json": {"schema": {"type": "string", "format": "binary"}},
+                "application/geo+json": {"schema": {
+                    "type": "object", "description": "a GeoJSON FeatureCollection (RFC 7946)",
+                    "required": ["type", "features"], "properties": {
+                        "type": {"type": "string", "enum": ["FeatureCollection"]},
+                        "features": {"type": "array", "items": {"type": "object"}}}}},
                 "text/csv": {"schema": {"type": "string", "format": "binary"}}}},
                 **error_responses(404, 422)})
 async def export_simulation(

@@ -2,3 +2,8 @@
 post_hooks: []
 package_name_override: foilpath_openapi_client
 project_name_override: foilpath-openapi-client
+# the generator knows JSON, text and octet-stream bodies only; the service's binary files
+# keep their true media types in the schema and are read as bytes
+content_type_overrides:
+  image/png: application/octet-stream
+  model/gltf-binary: application/octet-stream
