@@ -7,3 +7,5 @@ project_name_override: foilpath-openapi-client
 content_type_overrides:
   image/png: application/octet-stream
   model/gltf-binary: application/octet-stream
+  # the export's first media type: every format of the file download comes back as bytes
+  application/vnd.google-earth.kml+xml: application/octet-stream
