@@ -15,6 +15,7 @@ limit (one limit, one message).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -151,11 +152,16 @@ def limit_errors(sc, settings, prefix: list) -> list[dict]:
     return errs
 
 
+@functools.cache
+def _planner_defaults() -> PlannerConfig:
+    return PlannerConfig()
+
+
 def _core_default(section: str, field: str, doc_value):
     if doc_value is not None:
         return doc_value
     if section == "planner":  # None: the planner's own default
-        return getattr(PlannerConfig(), field, None)
+        return getattr(_planner_defaults(), field, None)
     return None
 
 
