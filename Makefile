@@ -16,10 +16,18 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# openapi-python-client pins an older httpx than the project: it gets a venv of its own
+# (tests/api/test_clients.py generates a client of the service with it)
+TOOLS_STAMP := .venv-tools/.installed
+$(TOOLS_STAMP): tests/api/clients/python-tools.txt
+	@test -x .venv-tools/bin/python || $(PY) -m venv .venv-tools
+	.venv-tools/bin/python -m pip install -q -r tests/api/clients/python-tools.txt
+	@touch $(TOOLS_STAMP)
+
 run: $(STAMP)
 	$(BIN)/python -m foilpath_viewer.launch
 
-test: $(STAMP)
+test: $(STAMP) $(TOOLS_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -n 2 tests
