@@ -193,3 +193,24 @@ def test_handoff_altitude_bound_follows_the_time_limit(tmp_path, nominal):
     s = make_settings(tmp_path, max_sim_time_s=60.0)
     alt = json_schemas(s)["scenario"]["$defs"]["Handoff"]["properties"]["altitude_m"]
     assert alt["maximum"] <= 60.0 * reference_kinematics().v_z_mps < alt["maximum"] + 0.01
+
+
+def test_a_campaign_the_job_would_refuse_is_a_422(tmp_path):
+    """The base's default max_time_s is brought within the limit (here 60 s): a 600 m
+    dispersed hand-off can then not reach the ground in time; refused now, not a failed
+    job."""
+    from api_helpers import make_settings
+    from fastapi.testclient import TestClient
+
+    from foilpath_api.app import create_app
+
+    app = create_app(make_settings(tmp_path, max_sim_time_s=60.0, warm_workers=False))
+    c = TestClient(app)  # no lifespan: nothing here reaches the pool or a job
+    r = c.post("/v1/campaigns", json={
+        "base": {"handoff": {"north_m": 0, "east_m": 0, "altitude_m": 100,
+                             "heading_deg": 0}}, "runs": 1,
+        "dispersions": {"handoff": {"altitude_m": {"min": 500, "max": 600}}}})
+    assert r.status_code == 422, r.text
+    d = r.json()["detail"][0]
+    assert d["type"] == "campaign" and d["loc"][:2] == ["body", "base"]
+    assert "max_time_s" in d["msg"]

@@ -15,11 +15,22 @@ from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse, JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
+from foilpath.campaign import parse_campaign
+from foilpath.campaign.spec import CampaignError
+
 from .. import docs_models as dm
 from ..campaigns import cancel_and_wait
-from ..models import parse_campaign_body, parse_reach_body
+from ..models import ApiValidationError, error, parse_campaign_body, parse_reach_body
 from ..openapi import JSON, error_responses, example_scenario, json_body
-from ..service import ApiError, IdPath, Service, ServiceDep, not_found, read_json_body
+from ..service import (
+    ApiError,
+    IdPath,
+    Service,
+    ServiceDep,
+    not_found,
+    read_json_body,
+    split_loc,
+)
 
 campaigns = APIRouter(tags=["campaigns"])
 reach = APIRouter(tags=["reach"])
@@ -119,8 +130,20 @@ async def create_campaign(
     doc, _, _ = svc.scenario_request(c.base, ("body", "base"))
     core = c.model_dump(mode="json")
     core["base"] = doc
+    _check_campaign(core, c.name)
     row = await run_in_threadpool(svc.campaigns.submit, c.name, core, methods, guidance)
     return JSONResponse(row, 202, headers={"Location": f"/v1/campaigns/{row['id']}"})
+
+
+def _check_campaign(core: dict, name: str) -> None:
+    """Parse the campaign document the job will fly (its base's defaults brought within
+    the limits, e.g. a shorter ``simulation.max_time_s``): what the core refuses there is
+    a 422 now, not a failed job."""
+    try:
+        parse_campaign(core, name)
+    except CampaignError as exc:
+        raise ApiValidationError([error(["body", *split_loc(loc)], msg, "campaign")
+                                  for loc, msg in exc.errors]) from None
 
 
 @campaigns.get("/v1/campaigns", response_model=dm.CampaignList, responses=error_responses())
