@@ -1,0 +1,216 @@
+"""The published contract of the service (issues 29, 33, 35): the OpenAPI document that
+client generators take whole, the vocabulary route, the limits declared once, the API
+version, and ``/docs`` with local assets only."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import re
+from pathlib import Path
+
+from api_helpers import with_
+
+import foilpath
+from foilpath.campaign.spec import Dispersions
+from foilpath.guidance.plan import PLAN_KINDS
+from foilpath.sim.results import FALLBACK_KINDS
+from foilpath.sim.settings import PROFILES
+from foilpath_api.limits import LIMITS
+from foilpath_api.models import ServiceCampaign
+from foilpath_api.openapi import LINKS
+from foilpath_api.settings import Settings
+
+API_MD = (Path(__file__).resolve().parents[2] / "docs" / "api.md").read_text()
+
+
+def _ops(schema: dict):
+    for path, item in schema["paths"].items():
+        for method, op in item.items():
+            yield method, path, op
+
+
+def test_info_version_is_the_package_version(client):
+    sch = client.get("/openapi.json").json()
+    assert sch["info"]["version"] == foilpath.__version__ == importlib.metadata.version(
+        "foilpath")
+    assert client.get("/healthz").json()["version"] == sch["info"]["version"]
+
+
+def test_every_body_is_a_named_component(client):
+    sch = client.get("/openapi.json").json()
+    comps = sch["components"]["schemas"]
+    for method, path, op in _ops(sch):
+        bodies = [c for c in op.get("requestBody", {}).get("content", {}).values()]
+        for resp in op["responses"].values():
+            bodies += [c for media, c in resp.get("content", {}).items()
+                       if media == "application/json"]
+        for c in bodies:
+            ref = c.get("schema", {}).get("$ref", "")
+            assert ref.startswith("#/components/schemas/"), (method, path, c)
+            assert ref.rsplit("/", 1)[1] in comps
+
+
+def test_no_object_default_on_a_model_or_union_property(client):
+    comps = client.get("/openapi.json").json()["components"]["schemas"]
+    for name, sch in comps.items():
+        for pname, prop in (sch.get("properties") or {}).items():
+            if any(k in prop for k in ("$ref", "oneOf", "anyOf", "allOf")):
+                assert not isinstance(prop.get("default"), dict), (name, pname)
+    terrain = comps["ServiceScenario"]["properties"]["terrain"]
+    assert '{"builtin":"flat"}' in terrain["description"]
+
+
+def test_links_name_real_operations(client):
+    sch = client.get("/openapi.json").json()
+    ids = {op["operationId"] for _, _, op in _ops(sch)}
+    assert set(LINKS) <= ids
+    for source, (*_, targets) in LINKS.items():
+        assert set(targets) <= ids, source
+    assert len(ids) == len(list(_ops(sch)))  # operation ids are unique
+
+
+def test_vocabulary_comes_from_the_core(client):
+    r = client.get("/v1/vocabulary")
+    assert r.status_code == 200
+    v = r.json()
+    assert set(v) == {"plan_kinds", "fallback_kinds", "estimator_kinds", "gust_models",
+                      "profiles", "campaign_dispersions"}
+    assert v["plan_kinds"] == list(PLAN_KINDS) and "homing" in v["plan_kinds"]
+    assert v["fallback_kinds"] == list(FALLBACK_KINDS)
+    assert v["profiles"] == list(PROFILES)
+    assert v["estimator_kinds"] == ["true", "moving-average", "gnss-ls"]
+    assert v["gust_models"] == ["none", "dryden", "paper"]
+    d = v["campaign_dispersions"]
+    assert Dispersions.model_validate(d) == Dispersions()
+    camp = ServiceCampaign.model_validate({"base": "paper-nominal", "runs": 1,
+                                           "dispersions": d})  # a campaign's dispersions
+    assert camp.dispersions == Dispersions()
+    sch = client.get("/openapi.json").json()["components"]["schemas"]
+    assert "Vocabulary" in sch
+    assert "/v1/vocabulary" in API_MD
+
+
+def test_each_limit_is_declared_once_and_published(client):
+    lim = client.get("/v1/limits").json()
+    for x in LIMITS:
+        assert x.name in Settings.model_fields
+        assert x.name in lim
+        assert f"`{x.env}`" in API_MD, x.env
+        row = re.search(rf"\| `{x.env}` \| `([^`]+)` \|", API_MD)
+        assert row and float(row.group(1)) == float(x.default), x.env
+
+
+def test_one_campaign_runs_limit_one_message(client):
+    msgs = []
+    for runs in (20_000, 200_000):
+        r = client.post("/v1/campaigns", json={"base": "paper-nominal", "runs": runs})
+        assert r.status_code == 422
+        d = r.json()["detail"][0]
+        assert d["loc"] == ["body", "runs"] and d["type"] == "service_limit"
+        msgs.append(d["msg"])
+    for m in msgs:
+        assert "limit of 10000 runs (FOILPATH_MAX_CAMPAIGN_RUNS)" in m, m
+        assert "100000" not in m.replace("more than 100000 runs", "")
+
+
+def test_core_bound_beyond_a_service_limit_is_the_service_limit(client, nominal):
+    r = client.post("/v1/plan", json=with_(nominal, "simulation.dt_s", 0.5))
+    d = r.json()["detail"][0]
+    assert d["type"] == "service_limit" and "0.1 s (FOILPATH_MAX_DT_S" in d["msg"]
+    r = client.post("/v1/plan", json=with_(nominal, "planner.total_time_cap_s", 400.0))
+    d = r.json()["detail"][0]
+    assert d["type"] == "service_limit" and "FOILPATH_MAX_TOTAL_TIME_CAP_S" in d["msg"]
+
+
+def test_schema_bounds_follow_the_core_where_it_is_tighter(tmp_path):
+    from api_helpers import make_settings
+
+    from foilpath_api.models import json_schemas
+
+    s = make_settings(tmp_path, max_total_time_cap_s=100.0)
+    pl = json_schemas(s)["scenario"]["$defs"]["PlannerSpec"]["properties"]
+    num = [a for a in pl["attempt_time_cap_s"]["anyOf"] if a.get("type") == "number"][0]
+    tot = [a for a in pl["total_time_cap_s"]["anyOf"] if a.get("type") == "number"][0]
+    assert num["maximum"] == 60.0 and tot["maximum"] == 100.0  # core 60; limit 100 < 300
+
+
+def test_docs_load_local_assets_only(client):
+    r = client.get("/docs")
+    assert r.status_code == 200 and "swagger" in r.text.lower()
+    refs = re.findall(r'(?:src|href)="([^"]+)"', r.text)
+    refs += re.findall(r"url: '([^']+)'", r.text)
+    assert refs
+    for ref in refs:
+        assert not re.match(r"^(https?:)?//", ref), ref
+    assets = [u for u in refs if u.startswith("/docs/static/")]
+    assert len(assets) >= 3
+    for u in assets:
+        a = client.get(u)
+        assert a.status_code == 200 and len(a.content) > 500, u
+    assert "https://" not in r.text.split("<script>")[-1].split("</script>")[0]
+
+
+def test_reach_defaults_are_brought_within_the_plan_limit(tmp_path, nominal):
+    import json
+
+    from api_helpers import make_settings
+
+    from foilpath_api.models import ApiValidationError, parse_reach_body, reach_schema
+
+    s = make_settings(tmp_path, max_reach_plans=16)
+    r = parse_reach_body(json.dumps({"scenario": nominal}), s)
+    assert (r.grid, r.headings) == (2, 4) and r.cells == 16  # defaults 41, 8: too many
+    props = reach_schema(s, "#/x")["properties"]
+    assert props["grid"]["default"] == 2 and props["grid"]["maximum"] == 4
+    assert props["headings"]["default"] == 4 and props["headings"]["maximum"] == 4
+    r = parse_reach_body(json.dumps({"scenario": nominal, "grid": 3}), s)
+    assert (r.grid, r.headings) == (3, 1)  # the default headings shrink, the grid stays
+    try:  # given values are never changed: refused
+        parse_reach_body(json.dumps({"scenario": nominal, "grid": 3, "headings": 2}), s)
+        raise AssertionError("3² x 2 headings passed a limit of 16 plans")
+    except ApiValidationError as exc:
+        assert exc.errors[0]["loc"] == ["body", "grid"]
+    full = reach_schema(make_settings(tmp_path), "#/x")["properties"]
+    assert (full["grid"]["default"], full["headings"]["default"]) == (41, 8)
+
+
+def test_campaign_runs_left_to_default_are_brought_within_the_limit(tmp_path):
+    from api_helpers import make_settings
+
+    from foilpath_api.models import parse_campaign_body
+
+    s = make_settings(tmp_path, max_campaign_runs=3)
+    assert parse_campaign_body('{"base": "paper-nominal"}', s, 1).runs == 3  # default 100
+    assert parse_campaign_body('{"base": "paper-nominal"}', s, 2).runs == 1
+
+
+def test_handoff_altitude_bound_follows_the_time_limit(tmp_path, nominal):
+    from api_helpers import make_settings
+
+    from foilpath.scenario import reference_kinematics
+    from foilpath_api.models import json_schemas
+
+    s = make_settings(tmp_path, max_sim_time_s=60.0)
+    alt = json_schemas(s)["scenario"]["$defs"]["Handoff"]["properties"]["altitude_m"]
+    assert alt["maximum"] <= 60.0 * reference_kinematics().v_z_mps < alt["maximum"] + 0.01
+
+
+def test_a_campaign_the_job_would_refuse_is_a_422(tmp_path):
+    """The base's default max_time_s is brought within the limit (here 60 s): a 600 m
+    dispersed hand-off can then not reach the ground in time; refused now, not a failed
+    job."""
+    from api_helpers import make_settings
+    from fastapi.testclient import TestClient
+
+    from foilpath_api.app import create_app
+
+    app = create_app(make_settings(tmp_path, max_sim_time_s=60.0, warm_workers=False))
+    c = TestClient(app)  # no lifespan: nothing here reaches the pool or a job
+    r = c.post("/v1/campaigns", json={
+        "base": {"handoff": {"north_m": 0, "east_m": 0, "altitude_m": 100,
+                             "heading_deg": 0}}, "runs": 1,
+        "dispersions": {"handoff": {"altitude_m": {"min": 500, "max": 600}}}})
+    assert r.status_code == 422, r.text
+    d = r.json()["detail"][0]
+    assert d["type"] == "campaign" and d["loc"][:2] == ["body", "base"]
+    assert "max_time_s" in d["msg"]
