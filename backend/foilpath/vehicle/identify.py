@@ -336,7 +336,7 @@ def _fit_third_order(records, dt: float, rate_max: float) -> tuple[TurnDynamics,
 
 def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
              rate_max: float = sd.ACTUATOR_RATE_MAX, step_hold_s: float = 12.0,
-             pre_step_s: float = 1.0) -> IdentificationResult:
+             pre_step_s: float = 1.0, time_scale: float = 1.0) -> IdentificationResult:
     """Fly the 6DOF plant and fit V_ss, V_z, ψ̇_max, k_yr (Eqs. 6-7) and τ_T, B (Eq. 16).
 
     Parameters
@@ -351,6 +351,10 @@ def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
         How long each brake step is held, s.
     pre_step_s : float
         Straight trimmed flight before each step, s.
+    time_scale : float
+        Every flight length (glide 30 s, turns 40 s averaged over 10 s, ``step_hold_s``)
+        multiplied by this: a larger, slower vehicle settles later
+        (``synthesis.time_scale``).
 
     Returns
     -------
@@ -360,11 +364,13 @@ def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
     pa = params_array(p)
 
     # steady straight glide, flown (not just the trim solution): 30 s, last 10 s averaged
-    glide = steady_turn(p, 0.0, dt=dt, duration_s=30.0, average_s=10.0, rate_max=rate_max,
-                        trimmed=tr)
+    ts = float(time_scale)
+    glide = steady_turn(p, 0.0, dt=dt, duration_s=30.0 * ts, average_s=10.0 * ts,
+                        rate_max=rate_max, trimmed=tr)
     v_ss, v_z = glide.horizontal_speed_mps, glide.sink_rate_mps
 
-    turns = tuple(steady_turn(p, s * lvl, dt=dt, rate_max=rate_max, trimmed=tr)
+    turns = tuple(steady_turn(p, s * lvl, dt=dt, duration_s=40.0 * ts, average_s=10.0 * ts,
+                              rate_max=rate_max, trimmed=tr)
                   for lvl in TURN_LEVELS for s in (1.0, -1.0))
     rates = np.array([abs(t.yaw_rate_rad_s) for t in turns])
     extra = np.array([t.sink_rate_mps - v_z for t in turns])
@@ -388,7 +394,7 @@ def identify(p: SixDofParams = REFERENCE_VEHICLE, dt: float = 0.02,
 
     # brake steps
     n_pre = int(round(pre_step_s / dt))
-    n = n_pre + int(round(step_hold_s / dt))
+    n = n_pre + int(round(step_hold_s * ts / dt))
     records = []
     for lvl in STEP_LEVELS:
         for side in (1.0, -1.0):

@@ -378,7 +378,12 @@ def trim(p: SixDofParams = REFERENCE_VEHICLE, delta_s: float = 0.0) -> TrimResul
         return np.array([xd[sd.X_U], xd[sd.X_W], xd[sd.X_Q]])
 
     best = None
+    # first guesses about the reference's airspeed, scaled by √(wing loading / ρ) (exactly
+    # 1 for the reference vehicle)
+    k = (math.sqrt((p.mass_kg / p.area_m2) / (_MASS_KG / 1.0) * (RHO_SEA_LEVEL / p.rho_kgm3))
+         if p.area_m2 > 0.0 and p.rho_kgm3 > 0.0 else 1.0)
     for v0, g0 in ((8.6, 0.5), (6.0, 0.4), (11.0, 0.6), (8.0, 0.2)):
+        v0 = v0 * k
         sol = optimize.root(resid, np.array([v0 * math.cos(g0), v0 * math.sin(g0), 0.0]),
                             method="hybr", options={"xtol": 1e-13})
         r = float(np.max(np.abs(resid(sol.x))))
