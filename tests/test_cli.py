@@ -140,8 +140,10 @@ def test_planner_kinematics_override_is_named(tmp_path, capsys):
     p.write_text(json.dumps(dict(BASE, vehicle={"v_ss_mps": 9.0})))
     assert main(["plan", str(p)]) == 0
     err = capsys.readouterr().err
-    assert "vehicle: changes the planner's kinematic model only" in err
-    assert "6DOF plant flies the reference vehicle" in err
+    # a version-1 file's old spelling: read as planner.kinematics, with a deprecation note
+    assert "note: deprecated: 'vehicle': {...} with the planner's kinematics" in err
+    assert "planner.kinematics: changes the planner's kinematic model only" in err
+    assert "6DOF plant flies the scenario's vehicle (foilpath-reference" in err
 
 
 def test_campaign_out_is_checked_before_flying(tmp_path, capsys, no_flight):

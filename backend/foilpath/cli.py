@@ -44,11 +44,11 @@ def _notes(setup) -> list[str]:
     from .scenario import planner_kinematics_spec
 
     sc = setup.scenario
-    notes = []
+    notes = [f"note: {n}" for n in sc.notes]
     if planner_kinematics_spec(sc) is not None:
-        spelled = "vehicle" if sc.vehicle != "reference" else "planner.kinematics"
-        notes.append(f"note: {spelled}: changes the planner's kinematic model only; the "
-                     "6DOF plant flies the reference vehicle")
+        notes.append("note: planner.kinematics: changes the planner's kinematic model only; "
+                     "the 6DOF plant flies the scenario's vehicle "
+                     f"({setup.flight.vehicle.name.split(' (')[0]})")
     w = float((setup.wind_ne[0] ** 2 + setup.wind_ne[1] ** 2) ** 0.5)
     v = setup.kinematics.v_ss_mps
     if w >= v:
@@ -167,16 +167,53 @@ def cmd_simulate(args) -> int:
     return status[0]
 
 
+def _vehicle_arg(ref: str):
+    """The plant of ``--vehicle``: a preset name, or a JSON file holding a scenario's
+    ``vehicle`` object (figures) or a whole scenario."""
+    from .scenario import ScenarioError, VehicleFiguresSpec, read_json_file, validate_document
+    from .vehicle import catalog
+    from .vehicle.presets import PRESETS
+
+    if ref in PRESETS:
+        return catalog.vehicle_of(ref)
+    doc = read_json_file(ref, ScenarioError, "vehicle")
+    if isinstance(doc, dict) and "handoff" in doc:
+        from .scenario import parse_scenario, plant_of
+        return plant_of(parse_scenario(doc, ref))
+    spec = validate_document(VehicleFiguresSpec, doc, ScenarioError, "vehicle", ref)
+    return catalog.vehicle_of(spec.figures())
+
+
 def cmd_identify(args) -> int:
+    import time
+
+    from .scenario import ScenarioError
     from .vehicle.identify import identify
+    from .vehicle.synthesis import measure, time_scale
 
     out = None
     if args.out:
         out = _check_outputs(output_file, Path(args.out), "--out")
         if out is None:
             return 2
-    res = identify()
+    try:
+        p = _vehicle_arg(args.vehicle)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # figures no plant can meet
+        print(f"error: --vehicle {args.vehicle}: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    res = identify(p, time_scale=time_scale(p))
+    seconds = time.perf_counter() - t0
     print(res.summary())
+    if args.vehicle != "reference":
+        m = measure(p)
+        print(f"plant: m = {p.mass_kg:g} kg, S = {p.area_m2:g} m^2, b = {p.span_m:.3g} m; "
+              f"full brake V_h = {m.full_brake_airspeed_mps:.3f} m/s, "
+              f"V_z = {m.full_brake_sink_rate_mps:.3f} m/s")
+    print(f"identification: {seconds:.1f} s")
     if out is not None:
         write_json_atomic(out, res.to_json())
     return 0
@@ -228,6 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_simulate)
     i = sub.add_parser("identify", help="identify planner and MPC parameters from the 6DOF")
     i.add_argument("--out", help="write the identification as JSON")
+    i.add_argument("--vehicle", default="reference",
+                   help="a vehicle preset name, or a JSON file with a vehicle's figures "
+                        "(or a scenario); default: reference")
     i.set_defaults(func=cmd_identify)
     from .campaign.cli import register
     register(sub)

@@ -1,6 +1,7 @@
 """The scenario file: Foilpath's shared contract (docs/contracts.md, "Scenario file").
 
-A scenario is JSON with ``schema_version: 1``.  :func:`load_scenario` /
+A scenario is JSON with ``schema_version: 2`` (a version-1 file is migrated on read,
+:func:`migrate_scenario_document`).  :func:`load_scenario` /
 :func:`parse_scenario` validate it (unknown fields, NaN/inf, out-of-range values are
 rejected with the field path and the reason) and :func:`build` turns it into the core's
 objects (terrain relative to the target's ground, kinematic parameters, planner
@@ -30,8 +31,10 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
     PrivateAttr,
+    Tag,
     ValidationError,
     create_model,
     model_validator,
@@ -46,10 +49,16 @@ from .guidance.plan import GuidanceState, PlannerConfig
 from .sim.closed_loop import FlightSetup
 from .sim.settings import GuidanceSettings, flat_settings, profile_defaults
 from .units import FT
+from .vehicle import catalog
 from .vehicle.parameters import KinematicParams
-from .vehicle.reference import REFERENCE_FIT
+from .vehicle.presets import PRESETS
+from .vehicle.reference import REFERENCE_FIT, SixDofParams, VehicleFit
+from .vehicle.synthesis import PolarFigures, VehicleFigures
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""Version of the scenario contract.  2 (issue 31): the top-level ``vehicle`` is the
+vehicle flown (a preset name or its figures); version 1's ``vehicle: {v_ss_mps, ...}``
+(the planner's kinematics) is read as ``planner.kinematics``, with a deprecation note."""
 SCENARIO_DIR = Path(__file__).resolve().parent / "data" / "scenarios"
 MAX_FILE_BYTES = 1_000_000
 """Largest scenario or campaign file read, bytes (checked before the file is read whole)."""
@@ -270,12 +279,12 @@ class WindSpec(_Model):
 
 
 class VehicleSpec(_Model):
-    """Overrides of the **planner's kinematic model** (Eqs. 6-7) about the reference
-    vehicle's identified values.
+    """Overrides of the **planner's kinematic model** (Eqs. 6-7) about the values
+    identified from the vehicle flown (``planner.kinematics``).
 
-    The 6DOF plant always flies the reference vehicle: these change what the planner
-    believes, not how the parafoil flies.  Spelled ``planner.kinematics``; the top-level
-    ``vehicle`` object is the older spelling of the same thing (both accepted, not both).
+    These change what the planner believes, not how the parafoil flies (a planner wrong
+    about its vehicle).  Version-1 files spelled them as the top-level ``vehicle``
+    object; such a file is read with them moved here (:func:`migrate_scenario_document`).
     """
 
     v_ss_mps: float | None = Field(None, gt=0.5, le=100.0)
@@ -283,6 +292,10 @@ class VehicleSpec(_Model):
     k_yr_m_per_rad: float | None = Field(None, ge=0.0, le=100.0)
     yaw_rate_max_rad_s: float | None = Field(None, gt=0.01, le=5.0)
     turn_polar: tuple[float, float, float, float] | None = None
+
+
+OLD_VEHICLE_KEYS = frozenset(VehicleSpec.model_fields)
+"""Keys of version 1's top-level ``vehicle`` object (now ``planner.kinematics``)."""
 
 
 def _annotation(st: Setting):
@@ -313,12 +326,69 @@ def settings_model(name: str, doc: str, settings, *, overrides: bool, base=None,
                         **fields_)
 
 
+def _required(settings, names) -> list:
+    """``settings`` with those in ``names`` made required (no default)."""
+    return [dataclasses.replace(st, default=...) if st.name in names else st
+            for st in settings]
+
+
+PolarSpec = settings_model(
+    "PolarSpec", "A canopy's published glide and turn "
+    "(:class:`foilpath.vehicle.synthesis.PolarFigures`).",
+    _required(settings_of(PolarFigures),
+              {"airspeed_mps", "sink_rate_mps", "max_yaw_rate_rad_s"}), overrides=False)
+
+FlownSpec = settings_model(
+    "FlownSpec",
+    """The vehicle actually flown, where it differs from its figures (what a campaign's
+    ``dispersions.plant`` draws): another all-up mass (the same canopy with another
+    payload weight, not re-tuned) or another polar (the canopy re-synthesised).  The
+    planner and the MPC keep the parameters identified from the figures.""",
+    [st for st in (*settings_of(VehicleFigures), *settings_of(PolarFigures)) if st.disperse],
+    overrides=True)
+
+
+class _FiguresModel(_Model):
+    def figures(self) -> VehicleFigures:
+        """The core :class:`~foilpath.vehicle.synthesis.VehicleFigures` of this block."""
+        pol = PolarFigures(**self.polar.model_dump())
+        own = {st.name: getattr(self, st.name) for st in settings_of(VehicleFigures)}
+        return VehicleFigures(polar=pol, **own, name=self.name or "figures")
+
+    @model_validator(mode="after")
+    def _plausible(self):
+        try:
+            self.figures()
+        except ValueError as exc:
+            raise ValueError(str(exc)) from None
+        return self
+
+
+VehicleFiguresSpec = settings_model(
+    "VehicleFiguresSpec",
+    """A vehicle from its published figures (docs/vehicle.md §6): the 6DOF plant is
+    synthesised and tuned to match its trim and full-brake turn, and the planner's and
+    the MPC's parameters are identified from that plant.""",
+    _required(settings_of(VehicleFigures), {"mass_kg", "canopy_area_m2"}), overrides=False,
+    base=_FiguresModel,
+    extra={"polar": (PolarSpec, Field(...)),
+           "name": (str, Field("", max_length=200)),
+           "flown": (FlownSpec | None, Field(None, description=FlownSpec.__doc__))})
+
+VehiclePreset = Literal[tuple(PRESETS)]
+
+VehicleField = Annotated[
+    Annotated[VehiclePreset, Tag("preset")] | Annotated[VehicleFiguresSpec, Tag("figures")],
+    Discriminator(lambda v: "preset" if isinstance(v, str) else "figures")]
+"""The scenario's ``vehicle``: a preset name, or an object of figures."""
+
+
 PlannerSpec = settings_model(
     "PlannerSpec", "Overrides of :class:`foilpath.guidance.plan.PlannerConfig` (same names).",
     settings_of(PlannerConfig), overrides=True,
     extra={"kinematics": (VehicleSpec | None, Field(
-        None, description="the planner's kinematic model (the 6DOF plant stays the "
-                          "reference vehicle)"))})
+        None, description="overrides of the planner's kinematic model (the values "
+                          "identified from the vehicle flown; the plant is not changed)"))})
 
 GuidanceSpec = settings_model(
     "GuidanceSpec",
@@ -385,22 +455,24 @@ class SimulationSpec(_Model):
 
 
 class Scenario(_Model):
-    """A Foilpath scenario, schema version 1.
+    """A Foilpath scenario, schema version 2 (version 1 is migrated on read).
 
     Besides the per-field checks: the hand-off must be reachable within the simulation's
-    time limit (the plant's sink rate times ``simulation.max_time_s`` at least the hand-off
-    altitude), and the planner's kinematics are given at most once (``vehicle`` or
-    ``planner.kinematics``).
+    time limit (the vehicle's sink rate times ``simulation.max_time_s`` at least the
+    hand-off altitude).
     """
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[1, 2] = Field(SCHEMA_VERSION, description=(
+        "2; a version-1 file is read as version 2 (its top-level 'vehicle' object, the "
+        "planner's kinematics then, moved to planner.kinematics)"))
     name: str = Field("unnamed", max_length=200)
     description: str = Field("", max_length=5000)
     terrain: TerrainSpec = TerrainSpec(builtin="flat")
     target: Point = Point()
     handoff: Handoff
     wind: WindSpec = WindSpec()
-    vehicle: Literal["reference"] | VehicleSpec = "reference"
+    vehicle: VehicleField = Field("reference", description=(
+        "the vehicle flown: a preset name (" + ", ".join(PRESETS) + ") or its figures"))
     planner: PlannerSpec = PlannerSpec()
     guidance: GuidanceSpec = GuidanceSpec()
     estimator: EstimatorSpec = EstimatorSpec()
@@ -408,18 +480,30 @@ class Scenario(_Model):
     simulation: SimulationSpec = SimulationSpec()
 
     _source: str = PrivateAttr("")
+    _notes: tuple = PrivateAttr(())
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _migrate(cls, data, handler):
+        data, notes = migrate_scenario_document(data)
+        sc = handler(data)
+        if notes:
+            sc._notes = tuple(notes)
+        return sc
 
     @model_validator(mode="after")
     def _consistent(self):
-        if self.vehicle != "reference" and self.planner.kinematics is not None:
-            raise FieldError("vehicle", "give the planner's kinematics once: 'vehicle' is the "
-                             "older spelling of 'planner.kinematics'")
-        v_z = reference_kinematics().v_z_mps
+        v_z = nominal_sink_rate(self.vehicle)
         need = self.handoff.altitude_m / v_z
         if need > self.simulation.max_time_s:
             raise FieldError("simulation.max_time_s", max_time_message(
                 self.handoff.altitude_m, self.simulation.max_time_s, v_z, "handoff.altitude_m"))
         return self
+
+    @property
+    def notes(self) -> tuple:
+        """What reading the file changed (a version-1 spelling migrated), one line each."""
+        return self._notes
 
     @property
     def source(self) -> str:
@@ -430,11 +514,71 @@ class Scenario(_Model):
         return self.model_dump(mode="json")
 
 
+def migrate_scenario_document(data: Any) -> tuple[Any, list[str]]:
+    """A decoded scenario in the current contract (version 2), and notes on what changed.
+
+    Version 1 (``schema_version: 1``, or no version with version 1's ``vehicle``
+    spelling): the top-level ``vehicle: {v_ss_mps, v_z_mps, k_yr_m_per_rad,
+    yaw_rate_max_rad_s, turn_polar}`` was the planner's kinematic model; it becomes
+    ``planner.kinematics`` (and ``vehicle`` the reference vehicle), with a deprecation
+    note.  Nothing else differs between the versions.  Anything that is not a dict, or
+    has a version this cannot read, is returned unchanged (the validation reports it).
+
+    Raises
+    ------
+    FieldError
+        Version 1 giving the planner's kinematics twice (``vehicle`` and
+        ``planner.kinematics``), or version 2 using version 1's spelling.
+    """
+    if not isinstance(data, dict):
+        return data, []
+    version = data.get("schema_version")
+    v = data.get("vehicle")
+    old = isinstance(v, dict) and set(v) <= OLD_VEHICLE_KEYS
+    if version == SCHEMA_VERSION and old and v:
+        raise FieldError("vehicle", f"{', '.join(sorted(v))}: the planner's kinematics are "
+                         "'planner.kinematics' in schema_version 2 (the top-level 'vehicle' "
+                         "is the vehicle flown: a preset name or its figures)")
+    if not (version == 1 and not isinstance(version, bool)) and not (version is None and old):
+        return data, []
+    out = {**data, "schema_version": SCHEMA_VERSION}
+    if not old:
+        return out, []
+    planner = data.get("planner")
+    planner = planner if isinstance(planner, dict) else {}
+    if planner.get("kinematics") is not None:
+        raise FieldError("vehicle", "give the planner's kinematics once: 'vehicle' is the "
+                         "older spelling of 'planner.kinematics'")
+    out["planner"] = {**planner, "kinematics": v}
+    out["vehicle"] = "reference"
+    return out, ["deprecated: 'vehicle': {...} with the planner's kinematics is schema_version "
+                 "1's spelling of 'planner.kinematics' (read as that; the plant flies the "
+                 "reference vehicle); write 'planner.kinematics' and schema_version 2"]
+
+
+def nominal_sink_rate(vehicle) -> float:
+    """The sink rate (m/s) a scenario's ``vehicle`` descends at, from its figures (no
+    synthesis): the reference's identified V_z, a preset's or the figures' polar, or the
+    flown vehicle's (a flown mass m' changes it by √(m'/m))."""
+    if isinstance(vehicle, str):
+        if vehicle == "reference":
+            return reference_kinematics().v_z_mps
+        return PRESETS[vehicle].polar.sink_rate_mps
+    v_z = vehicle.polar.sink_rate_mps
+    fl = vehicle.flown
+    if fl is not None:
+        if fl.sink_rate_mps is not None:
+            v_z = fl.sink_rate_mps
+        if fl.mass_kg is not None:
+            v_z *= math.sqrt(fl.mass_kg / vehicle.mass_kg)
+    return v_z
+
+
 def max_time_message(altitude_m: float, max_time_s: float, v_z_mps: float, field: str) -> str:
     """Why a hand-off altitude cannot reach the ground within ``max_time_s``."""
     need = altitude_m / v_z_mps
     return (f"{max_time_s:g} s is too short for {field} {altitude_m:g} m: descending at the "
-            f"reference vehicle's {v_z_mps:.2f} m/s takes at least {need:.0f} s; raise "
+            f"vehicle's {v_z_mps:.2f} m/s takes at least {need:.0f} s; raise "
             f"simulation.max_time_s to {math.ceil(need * 1.2):.0f} s or more (limit 7200 s) "
             "or lower the hand-off")
 
@@ -444,7 +588,8 @@ def _loc(loc: tuple) -> str:
     for p in loc:
         if isinstance(p, int):
             parts.append(f"[{p}]")
-        elif p in ("VehicleSpec", "literal['reference']") or str(p).startswith("function-"):
+        elif (p in ("VehicleSpec", "literal['reference']", "preset", "figures")
+              or str(p).startswith("function-")):
             continue
         else:
             parts.append(("." if parts else "") + str(p))
@@ -452,12 +597,14 @@ def _loc(loc: tuple) -> str:
 
 
 def validate_document(model, data: Any, error_cls: type, kind: str, source: str = "",
-                      context: dict | None = None, field_path=None):
+                      context: dict | None = None, field_path=None,
+                      current: int = SCHEMA_VERSION):
     """Validate a decoded, versioned JSON document against a pydantic ``model``.
 
     The one place that turns the file contracts' problems into ``(field path, reason)``
     pairs: not an object, a ``schema_version`` newer than this Foilpath (refused) or below
-    1, unknown fields, out-of-range or non-finite values.  Used by scenarios and campaigns.
+    1, unknown fields, out-of-range or non-finite values.  Used by scenarios and campaigns
+    (``current``: the newest version of ``model``'s contract).
 
     Raises
     ------
@@ -466,11 +613,11 @@ def validate_document(model, data: Any, error_cls: type, kind: str, source: str 
     """
     if not isinstance(data, dict):
         raise error_cls([("(root)", f"a {kind} must be a JSON object")], source)
-    version = data.get("schema_version", SCHEMA_VERSION)
+    version = data.get("schema_version", current)
     if isinstance(version, int) and not isinstance(version, bool):
-        if version > SCHEMA_VERSION:
+        if version > current:
             raise error_cls([("schema_version", f"version {version} is newer than this "
-                              f"Foilpath understands ({SCHEMA_VERSION}); upgrade Foilpath")],
+                              f"Foilpath understands ({current}); upgrade Foilpath")],
                             source)
         if version < 1:
             raise error_cls([("schema_version", "must be >= 1")], source)
@@ -636,17 +783,41 @@ def reference_kinematics() -> KinematicParams:
 
 
 def planner_kinematics_spec(sc: Scenario) -> VehicleSpec | None:
-    """The planner-kinematics overrides of ``sc`` (``planner.kinematics``, or the older
-    top-level ``vehicle`` object), or None for the reference vehicle's."""
-    if sc.planner.kinematics is not None:
-        return sc.planner.kinematics
-    return None if sc.vehicle == "reference" else sc.vehicle
+    """The planner-kinematics overrides of ``sc`` (``planner.kinematics``; a version-1
+    file's top-level ``vehicle`` object is read as that), or None."""
+    return sc.planner.kinematics
+
+
+def _vehicle_key(sc: Scenario):
+    """The preset name or the core figures of ``sc.vehicle``."""
+    return sc.vehicle if isinstance(sc.vehicle, str) else sc.vehicle.figures()
+
+
+def vehicle_fit_of(sc: Scenario) -> VehicleFit:
+    """Planner + MPC parameters identified from the vehicle's figures (the nominal plant;
+    cached, ``vehicle.catalog``).  The reference vehicle's are ``REFERENCE_FIT``."""
+    if sc.vehicle == "reference":
+        return REFERENCE_FIT
+    return catalog.fit_of(catalog.vehicle_of(_vehicle_key(sc)))
+
+
+def plant_of(sc: Scenario) -> SixDofParams:
+    """The 6DOF plant flown: the vehicle synthesised from its figures, or its ``flown``
+    variant (another mass, another polar)."""
+    key = _vehicle_key(sc)
+    fl = None if isinstance(sc.vehicle, str) else sc.vehicle.flown
+    if fl is None:
+        return catalog.vehicle_of(key)
+    pol = {st.name: getattr(fl, st.name) for st in settings_of(PolarFigures)
+           if st.disperse and getattr(fl, st.name) is not None}
+    return catalog.flown_vehicle(key, mass_kg=fl.mass_kg, polar=pol or None)
 
 
 def kinematics_of(sc: Scenario) -> KinematicParams:
-    """The planner's kinematic model: the reference vehicle's identified values with the
-    scenario's overrides.  The 6DOF plant is not changed by them."""
-    base = reference_kinematics()
+    """The planner's kinematic model: the values identified from the vehicle's figures
+    with the scenario's ``planner.kinematics`` overrides (the plant is not changed by
+    them)."""
+    base = vehicle_fit_of(sc).kinematic
     spec = planner_kinematics_spec(sc)
     if spec is None:
         return base
@@ -723,9 +894,12 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
         gusts = gust_config_from_spec(gspec)
     except (TypeError, ValueError) as exc:
         raise ScenarioError([("wind.gusts", str(exc))], src) from None
+    vehicle = {} if sc.vehicle == "reference" else {"vehicle": plant_of(sc),
+                                                   "fit": vehicle_fit_of(sc)}
     flight = FlightSetup(
         name=sc.name, seed=sc.simulation.seed, terrain=rel, target_ne=(tn, te), state=state,
         mean_wind=mean, gusts=gusts, estimator=sc.estimator.core_spec(), kinematics=kin,
+        **vehicle,
         planner=cfg, guidance=guidance_settings_of(sc), dt_s=sc.simulation.dt_s,
         max_time_s=sc.simulation.max_time_s, target_ground_elevation_m=g_t,
         height_datum=terrain.datum, sensors=SensorConfig.from_spec(sc.sensors.model_dump()))

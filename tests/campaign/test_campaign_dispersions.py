@@ -128,7 +128,8 @@ def test_each_quantity_has_its_own_stream():
     disp["estimator"] = {"noise_fraction": {"min": 0.0, "max": 0.2}}
     b = make_run_scenario(_campaign(disp), 3)
     assert a.handoff == b.handoff and a.wind == b.wind
-    assert b.vehicle != "reference" and b.vehicle.v_ss_mps != kinematics_of(a).v_ss_mps
+    assert b.planner.kinematics is not None
+    assert b.planner.kinematics.v_ss_mps != kinematics_of(a).v_ss_mps
 
 
 def test_vehicle_scatter_and_estimator_noise_bounds():
@@ -139,10 +140,10 @@ def test_vehicle_scatter_and_estimator_noise_bounds():
     vs, vz, nf = [], [], []
     for k in range(150):
         sc = make_run_scenario(c, k)
-        vs.append(sc.vehicle.v_ss_mps / nom.v_ss_mps - 1.0)
-        vz.append(sc.vehicle.v_z_mps / nom.v_z_mps - 1.0)
+        vs.append(sc.planner.kinematics.v_ss_mps / nom.v_ss_mps - 1.0)
+        vz.append(sc.planner.kinematics.v_z_mps / nom.v_z_mps - 1.0)
         nf.append(sc.estimator.noise_fraction)
-        assert sc.vehicle.yaw_rate_max_rad_s == nom.yaw_rate_max_rad_s
+        assert sc.planner.kinematics.yaw_rate_max_rad_s == nom.yaw_rate_max_rad_s
     vs, vz, nf = map(np.array, (vs, vz, nf))
     assert np.all(np.abs(vs) <= 0.2 + 1e-12) and np.all(np.abs(vz) <= 0.1 + 1e-12)
     assert 0.06 < vs.std() < 0.12  # σ 0.1 truncated at 2σ: std ≈ 0.088

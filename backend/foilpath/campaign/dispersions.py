@@ -19,9 +19,10 @@ normals: V_ss, V_z, k_yr), ``altitude``, ``position`` (per try: position, then h
 ``sensing`` (the sensor settings given as ranges, GNSS, barometer then heading fields in
 their declared order; then the flare height and brake), ``settings`` (the
 ``dispersions.guidance`` then ``dispersions.planner`` settings given as ranges, in their
-declared order).  A fixed value draws nothing.  Streams are only ever appended
-(``sensing``, then ``settings``), so the earlier streams' draws are the same with or
-without the later ones.
+declared order), ``plant`` (the ``dispersions.plant`` settings given as ranges, in their
+declared order: mass, then the polar).  A fixed value draws nothing.  Streams are only
+ever appended (``sensing``, then ``settings``, then ``plant``), so the earlier streams'
+draws are the same with or without the later ones.
 """
 
 from __future__ import annotations
@@ -50,9 +51,12 @@ from ..scenario import (
 from ..sim.settings import FlareSettings, flat_settings
 from ..units import wrap_deg
 from ..vehicle.parameters import KinematicParams
+from ..vehicle.presets import PRESETS
+from ..vehicle.synthesis import PolarFigures, VehicleFigures
 from .spec import Campaign, DiscRegion, RectangleRegion, SquareRegion, Uniform
 
-STREAMS = ("wind", "vehicle", "altitude", "position", "estimator", "sensing", "settings")
+STREAMS = ("wind", "vehicle", "altitude", "position", "estimator", "sensing", "settings",
+           "plant")
 """Named per-run dispersion streams, in spawn order."""
 
 
@@ -198,7 +202,7 @@ def make_run_scenario(campaign: Campaign, k: int, guidance: str | None = None) -
     # planner model scatter (stream "vehicle")
     kin = _vehicle(campaign, gens["vehicle"])
     if kin is not None:
-        doc["vehicle"] = {f.name: getattr(kin, f.name) for f in fields(kin)}
+        doc["planner"]["kinematics"] = {f.name: getattr(kin, f.name) for f in fields(kin)}
     else:
         kin = kinematics_of(base)
 
@@ -228,6 +232,17 @@ def make_run_scenario(campaign: Campaign, k: int, guidance: str | None = None) -
             names = (settings_of(PlannerConfig) if settings is None
                      else [dataclasses.replace(st, name=n) for n, st in settings])
             doc[block].update(_values(sub, names, gens["settings"]))
+
+    # the vehicle flown (stream "plant"): a preset base becomes its figures
+    if d.plant is not None:
+        drawn = _values(d.plant, (*settings_of(VehicleFigures), *settings_of(PolarFigures)),
+                        gens["plant"])
+        if drawn:
+            v = doc["vehicle"]
+            if isinstance(v, str):
+                fig = PRESETS[v]
+                v = {**fig.to_json(), "name": fig.name}
+            doc["vehicle"] = {**v, "flown": {**(v.get("flown") or {}), **drawn}}
 
     # hand-off: altitude (stream "altitude"), then position and heading (stream "position")
     hd = d.handoff

@@ -43,12 +43,13 @@ from ..scenario import (
     _Model,
     estimator_settings,
     max_time_message,
+    nominal_sink_rate,
     read_json_file,
-    reference_kinematics,
     resolve_terrain_file,
     validate_document,
 )
 from ..sim.settings import FlareSettings, flat_settings
+from ..vehicle.synthesis import PolarFigures, VehicleFigures
 
 SCHEMA_VERSION = 1
 MAX_RUNS = 100_000
@@ -341,15 +342,25 @@ PlannerDispersion = dispersion_model(
 class VehicleDispersion(_Model):
     """Scatter of the **planner's kinematic model** about the base vehicle (relative σ).
 
-    The 6DOF plant stays the reference vehicle, so this models the planner's error about
+    The 6DOF plant stays the base's vehicle, so this models the planner's error about
     the real glide polar: value = nominal × (1 + σ z), z ~ N(0, 1) clipped to
-    ±``truncate_sigma``.
+    ±``truncate_sigma``.  (To fly another plant, see ``plant``.)
     """
 
     v_ss_rel_sigma: float = Field(0.0, ge=0.0, le=0.5)
     v_z_rel_sigma: float = Field(0.0, ge=0.0, le=0.5)
     k_yr_rel_sigma: float = Field(0.0, ge=0.0, le=2.0)
     truncate_sigma: float = Field(3.0, gt=0.0, le=10.0)
+
+
+PlantDispersion = dispersion_model(
+    "PlantDispersion",
+    "The vehicle actually flown, per run, where it differs from the base vehicle's "
+    "figures: the all-up mass (the same canopy with another payload weight, not "
+    "re-tuned) and the polar (the canopy re-synthesised to it), each a number or a range "
+    "{min, max} drawn per run (stream ``plant``).  The planner and the MPC keep the "
+    "parameters identified from the base's figures (identified once per campaign).",
+    [*settings_of(VehicleFigures), *settings_of(PolarFigures)], values=False, fixed=False)
 
 
 class Dispersions(_Model):
@@ -361,6 +372,7 @@ class Dispersions(_Model):
     flare: FlareDispersion | None = None
     guidance: GuidanceDispersion | None = None
     planner: PlannerDispersion | None = None
+    plant: PlantDispersion | None = None
 
     @model_validator(mode="after")
     def _flare_once(self):
@@ -406,7 +418,7 @@ class Campaign(_Model):
         """Every drawn hand-off must be able to reach the ground within the time limit."""
         alt = self.dispersions.handoff.altitude_m
         top = alt.max if alt is not None else self.base.handoff.altitude_m
-        v_z = reference_kinematics().v_z_mps
+        v_z = _slowest_sink_rate(self.base, self.dispersions.plant)
         limit = self.base.simulation.max_time_s
         if top / v_z > limit:
             where = ("dispersions.handoff.altitude_m" if alt is not None
@@ -442,6 +454,27 @@ class Campaign(_Model):
 
     def to_json(self) -> dict:
         return self.model_dump(mode="json")
+
+
+def _slowest_sink_rate(base: Scenario, plant) -> float:
+    """The lowest sink rate (m/s) a run can descend at: the base vehicle's, scaled to the
+    lowest flown mass and polar sink rate a ``dispersions.plant`` block draws."""
+    v_z = nominal_sink_rate(base.vehicle)
+    if plant is None:
+        return v_z
+    from ..scenario import PRESETS
+    v = base.vehicle
+    fig = PRESETS[v] if isinstance(v, str) else v.figures()
+    lo = {}
+    for name in ("mass_kg", "sink_rate_mps"):
+        d = getattr(plant, name)
+        if d is not None:
+            lo[name] = d.min if isinstance(d, Uniform) else float(d)
+    if "sink_rate_mps" in lo:
+        v_z = lo["sink_rate_mps"]
+    if "mass_kg" in lo:
+        v_z *= (lo["mass_kg"] / fig.mass_kg) ** 0.5
+    return v_z
 
 
 def _scenario_document(ref: str, base_dir: str | None) -> dict:
@@ -488,7 +521,7 @@ def parse_campaign(data: Any, source: str = "", base_dir: str | Path | None = No
     """
     return validate_document(Campaign, data, CampaignError, "campaign", source,
                              context={"base_dir": None if base_dir is None else str(base_dir)},
-                             field_path=_field_path)
+                             field_path=_field_path, current=SCHEMA_VERSION)
 
 
 def load_campaign(ref: str | Path) -> Campaign:

@@ -28,9 +28,10 @@ from .apparent_mass import ApparentMass
 from .parameters import KinematicParams, TurnDynamics
 from .presets import preset
 from .reference import REFERENCE_FIT, REFERENCE_VEHICLE, SixDofParams, VehicleFit
-from .synthesis import VehicleFigures, synthesise, time_scale, with_mass
+from .synthesis import REFERENCE_FIGURES, VehicleFigures, synthesise, time_scale, with_mass
 
-__all__ = ["cache_dir", "fit_of", "flown_vehicle", "identification_seconds", "vehicle_of"]
+__all__ = ["cache_dir", "fit_of", "flown_vehicle", "identification_seconds", "is_reference",
+           "vehicle_of"]
 
 IDENTIFY_DT_S = 0.02
 """Step of the identification flights, s (as ``REFERENCE_FIT``)."""
@@ -151,9 +152,16 @@ def vehicle_of(spec: str | VehicleFigures) -> SixDofParams:
 
     ``"reference"`` is ``REFERENCE_VEHICLE`` itself.
     """
-    if isinstance(spec, str) and spec == "reference":
+    if is_reference(spec):
         return REFERENCE_VEHICLE
     return _synthesised(figures_of(spec))
+
+
+def is_reference(spec: str | VehicleFigures) -> bool:
+    """``"reference"``, or the reference's own figures (whatever their name)."""
+    if isinstance(spec, str):
+        return spec == "reference"
+    return replace(spec, name=REFERENCE_FIGURES.name) == REFERENCE_FIGURES
 
 
 def flown_vehicle(spec: str | VehicleFigures, mass_kg: float | None = None,
