@@ -33,3 +33,10 @@ def test_03_small_campaign():
     s = _load("03_small_campaign").main(runs=4)
     assert s.ok_runs == 4
     assert 0.0 < s.cep50_m <= s.cep90_m
+
+
+@pytest.mark.slow
+def test_04_payload_mass_campaign():
+    s = _load("04_payload_mass_campaign").main(runs=3)
+    assert s.ok_runs == 3
+    assert 0.0 < s.cep50_m <= s.cep90_m
