@@ -23,6 +23,7 @@ from foilpath.campaign.spec import (
     GuidanceDispersion,
     HeadingDispersion,
     PlannerDispersion,
+    PlantDispersion,
     Uniform,
     dispersion_model,
     parse_campaign,
@@ -51,6 +52,7 @@ from foilpath.scenario import (
 )
 from foilpath.settings_catalog import blocks, page
 from foilpath.sim.settings import FlareSettings, GuidanceSettings, flat_settings
+from foilpath.vehicle.synthesis import PolarFigures, VehicleFigures
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 BASE = "paper-nominal"
@@ -85,6 +87,8 @@ DISPERSION_BLOCKS = [
     ("sensors.baro", BaroDispersion, list(settings_of(BaroConfig)), True),
     ("sensors.heading", HeadingDispersion, list(settings_of(HeadingConfig)), True),
     ("flare", FlareDispersion, list(settings_of(FlareSettings)), True),
+    ("plant", PlantDispersion, [*settings_of(VehicleFigures), *settings_of(PolarFigures)],
+     False),
 ]
 
 
@@ -179,6 +183,8 @@ def _nest(path: str, value) -> dict:
 def _get(sc: Scenario, path: str, name: str):
     if path == "flare":
         return getattr(sc.guidance, f"flare_{name}")
+    if path == "plant":  # drawn into the vehicle flown
+        return getattr(sc.vehicle.flown, name)
     obj = sc
     for p in path.split("."):
         obj = getattr(obj, p)

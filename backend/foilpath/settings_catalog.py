@@ -26,6 +26,7 @@ from .environment.estimator import ESTIMATOR_KINDS
 from .environment.sensors import BaroConfig, GnssConfig, HeadingConfig, SensorConfig
 from .guidance.plan import PlannerConfig
 from .sim.settings import PROFILES, FlareSettings, flat_settings, profile_defaults
+from .vehicle.synthesis import PolarFigures, VehicleFigures
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,10 @@ def blocks() -> tuple[Block, ...]:
     for block, dc in (("gnss", GnssConfig), ("baro", BaroConfig), ("heading", HeadingConfig)):
         out.append(Block(f"sensors.{block}", f"foilpath.environment.sensors.{dc.__name__}",
                          settings_of(dc), f"dispersions.sensors.{block}", fixed=True))
+    out.append(Block("vehicle", "foilpath.vehicle.synthesis.VehicleFigures",
+                     settings_of(VehicleFigures), "dispersions.plant"))
+    out.append(Block("vehicle.polar", "foilpath.vehicle.synthesis.PolarFigures",
+                     settings_of(PolarFigures), "dispersions.plant"))
     return tuple(out)
 
 
@@ -189,6 +194,12 @@ def page() -> str:
     parts.append("The flare block's `height_m` defaults to 6 m when the block is given "
                  "(`campaign.spec.FLARE_DISPERSION_HEIGHT_M`); a campaign gives the flare "
                  "once, here or in `dispersions.guidance`.\n")
+    parts.append("The `vehicle` object (a vehicle from its figures, docs/vehicle.md §6) "
+                 "requires `mass_kg`, `canopy_area_m2` and the polar's `airspeed_mps`, "
+                 "`sink_rate_mps`, `max_yaw_rate_rad_s`; the defaults shown are the "
+                 "reference vehicle's figures. `dispersions.plant` draws the vehicle "
+                 "flown (`vehicle.flown`): the planner and the MPC keep the parameters "
+                 "identified from the base's figures.\n")
     return "\n".join(parts)
 
 
