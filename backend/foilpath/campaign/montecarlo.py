@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..scenario import kinematics_of
 from .dispersions import make_run_scenario, simulation_seed
 from .executors import Executor, LocalExecutor, error_text, execute
 from .spec import Campaign
@@ -331,6 +332,8 @@ def run_campaign(campaign: Campaign, executor: Executor | None = None, *,
             progress(len(records), len(idx))
 
     t0 = time.perf_counter()
+    if idx:  # synthesise and identify the base's vehicle here, once (disk-cached for the
+        kinematics_of(campaign.base)  # workers; docs/vehicle.md §6.4)
     payloads = [(campaign, k, method, simulate) for k in idx]
     cancelled = execute(ex, _run_task, payloads, on_result, cancel)
     return CampaignResult(campaign, method, tuple(records[k] for k in sorted(records)),
