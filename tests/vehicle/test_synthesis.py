@@ -158,3 +158,22 @@ def test_reference_is_shipped_not_recomputed(monkeypatch):
     assert catalog.vehicle_of("reference") is REFERENCE_VEHICLE
     assert catalog.vehicle_of(PRESETS["reference"]) is REFERENCE_VEHICLE
     assert catalog.fit_of(REFERENCE_VEHICLE) is REFERENCE_FIT
+
+
+@pytest.mark.parametrize("fb_airspeed, fb_sink", [(5.3, 3.7), (6.0, 3.4), (None, 3.9)])
+def test_published_full_brake_figures_are_matched(fb_airspeed, fb_sink):
+    """The optional full-brake glide: its sink rate (C_mδs) and, when given, its airspeed
+    (C_Dδs, the fifth knob) within 0.2 %, without losing the trim or the turn."""
+    fig = VehicleFigures(PolarFigures(9.0, 3.2, 0.6, full_brake_airspeed_mps=fb_airspeed,
+                                      full_brake_sink_rate_mps=fb_sink),
+                         mass_kg=10.0, canopy_area_m2=3.0, span_m=2.6, line_length_m=1.8)
+    p = synthesise(fig)
+    m = measure(p)
+    assert m.full_brake_sink_rate_mps == pytest.approx(fb_sink, rel=TOL)
+    if fb_airspeed is not None:
+        assert m.full_brake_airspeed_mps == pytest.approx(fb_airspeed, rel=TOL)
+    else:
+        assert p.c_drag_ds == REFERENCE_VEHICLE.c_drag_ds  # not a knob then
+    assert m.airspeed_mps == pytest.approx(9.0, rel=TOL)
+    assert m.sink_rate_mps == pytest.approx(3.2, rel=TOL)
+    assert m.max_yaw_rate_rad_s == pytest.approx(0.6, rel=TOL)
