@@ -233,3 +233,19 @@ def test_a_campaign_disperses_the_polar_by_re_synthesising_the_canopy():
     setup = build(sc)
     assert trim(setup.flight.vehicle).horizontal_speed_mps == pytest.approx(drawn, rel=2e-3)
     assert setup.flight.fit is catalog.fit_of(catalog.vehicle_of("uav-10kg"))
+
+
+def test_cli_identifies_any_vehicle(tmp_path, capsys):
+    from foilpath.cli import main
+
+    figs = tmp_path / "uav.json"
+    figs.write_text(json.dumps(UAV_FIGURES))
+    out = tmp_path / "fit.json"
+    assert main(["identify", "--vehicle", str(figs), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "V_ss = 9.000 m/s, V_z = 3.200 m/s" in text and "identification:" in text
+    assert json.loads(out.read_text())["yaw_rate_max_rad_s"] == pytest.approx(0.6, rel=5e-3)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({**UAV_FIGURES, "mass_kg": -1}))
+    assert main(["identify", "--vehicle", str(bad)]) == 2
+    assert "mass_kg: Input should be greater than 0.2" in capsys.readouterr().err
