@@ -3,8 +3,8 @@
 :func:`vehicle_of` gives the plant (``SixDofParams``) and :func:`fit_of` the planner's and
 MPC's parameters (``VehicleFit``) of a vehicle named by a preset or given by its figures.
 Both are cached, keyed by a SHA-256 hash of the vehicle (its figures or its parameter
-set) and of the source of the modules that compute them (so a code change invalidates
-the cache): in process (LRU) and on disk, one JSON file per result under
+set, its name left out) and of the source of the modules that compute them (so a code
+change invalidates the cache): in process (LRU) and on disk, one JSON file per result under
 :func:`cache_dir`.  A campaign therefore synthesises and identifies its vehicle once,
 and its worker processes read the result from disk.
 
@@ -138,13 +138,14 @@ def figures_of(spec: str | VehicleFigures) -> VehicleFigures:
 
 @functools.lru_cache(maxsize=64)
 def _synthesised(fig: VehicleFigures) -> SixDofParams:
-    key = _key("synthesis", {"figures": fig.to_json(), "name": fig.name})
+    key = _key("synthesis", {"figures": fig.to_json()})  # the name is no part of the key
     doc = _disk_get("synthesis", key)
+    name = fig.name or "synthesised"
     if doc is not None:
-        return params_from_doc(doc)
+        return replace(params_from_doc(doc), name=name)
     p = synthesise(fig)
     _disk_put("synthesis", key, params_to_doc(p))
-    return p
+    return replace(p, name=name)
 
 
 def vehicle_of(spec: str | VehicleFigures) -> SixDofParams:
@@ -192,7 +193,7 @@ def fit_of(p: SixDofParams) -> VehicleFit:
     """
     if p == REFERENCE_VEHICLE:
         return REFERENCE_FIT
-    key = _key("fit", {"vehicle": params_to_doc(p), "dt_s": IDENTIFY_DT_S})
+    key = _key("fit", {"vehicle": {**params_to_doc(p), "name": ""}, "dt_s": IDENTIFY_DT_S})
     doc = _disk_get("fit", key)
     if doc is not None:
         _SECONDS[p] = doc.get("seconds", math.nan)
