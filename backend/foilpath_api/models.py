@@ -144,7 +144,7 @@ class ServiceReach(CoreModel):
 
 
 _SKIP_LOC = {"VehicleSpec", "literal['reference']", "ServiceScenario", "square", "rectangle",
-             "disc"}
+             "disc", "preset", "figures"}
 
 
 def _clean_loc(loc: tuple) -> list:
