@@ -583,13 +583,17 @@ def max_time_message(altitude_m: float, max_time_s: float, v_z_mps: float, field
             "or lower the hand-off")
 
 
+LOC_TAGS = frozenset({"VehicleSpec", "literal['reference']", "preset", "figures"})
+"""Names pydantic puts into an error's location for the vehicle union (model names and
+tags), not fields of the file: left out of the field path an error names."""
+
+
 def _loc(loc: tuple) -> str:
     parts = []
     for p in loc:
         if isinstance(p, int):
             parts.append(f"[{p}]")
-        elif (p in ("VehicleSpec", "literal['reference']", "preset", "figures")
-              or str(p).startswith("function-")):
+        elif p in LOC_TAGS or str(p).startswith("function-"):
             continue
         else:
             parts.append(("." if parts else "") + str(p))

@@ -23,7 +23,13 @@ from foilpath.campaign import Campaign
 from foilpath.campaign.spec import MAX_RUNS
 from foilpath.io.terrains import BUILTIN_NAMES
 from foilpath.reach.grid import MAX_ALTITUDE_M, MAX_ALTITUDES, MAX_GRID, MAX_HEADINGS
-from foilpath.scenario import SCENARIO_DIR, Scenario, embedded_scenarios, reference_kinematics
+from foilpath.scenario import (
+    LOC_TAGS,
+    SCENARIO_DIR,
+    Scenario,
+    embedded_scenarios,
+    reference_kinematics,
+)
 from foilpath.scenario import _Model as CoreModel
 
 from .limits import (
@@ -143,8 +149,7 @@ class ServiceReach(CoreModel):
                 "half_width_m": self.half_width_m, "fly": self.fly, "radius_m": self.radius_m}
 
 
-_SKIP_LOC = {"VehicleSpec", "literal['reference']", "ServiceScenario", "square", "rectangle",
-             "disc", "preset", "figures"}
+_SKIP_LOC = LOC_TAGS | {"ServiceScenario", "square", "rectangle", "disc"}
 
 
 def _clean_loc(loc: tuple) -> list:
