@@ -43,8 +43,12 @@ def test_vocabulary_route_has_the_shape_the_viewer_reads(service):
 
 
 def test_the_drop_is_checked_against_the_service_schema(service):
-    bounds = bounds_from_schema(service.get("/v1/schema/scenario").json())
-    assert bounds["altitude_m"] == Bound(lo=0.0, hi=20000.0, lo_open=True)
+    schema = service.get("/v1/schema/scenario").json()
+    bounds = bounds_from_schema(schema)
+    # the service publishes its own bound (the altitude its time limit can fly down from)
+    hi = schema["$defs"]["Handoff"]["properties"]["altitude_m"]["maximum"]
+    assert 1000.0 < hi <= 20000.0
+    assert bounds["altitude_m"] == Bound(lo=0.0, hi=hi, lo_open=True)
     assert bounds["heading_deg"].hi_open and bounds["seed"].integer
     ok = DropSettings(altitude_m=150.0)
     assert check_drop(ok, bounds) == []
