@@ -166,15 +166,18 @@ def handle(msg: bytes) -> bytes:
         return b"R" + (out if isinstance(out, bytes) else finite_json(out))
     except ScenarioError as exc:
         return b"E" + json.dumps({"errors": exc.errors, "type": "scenario"}).encode()
-    except (ValueError, OSError) as exc:
-        if doc.get("task") == "terrain":
+    except (ValueError, OSError, ArithmeticError) as exc:
+        if doc.get("task") == "terrain" and not isinstance(exc, ArithmeticError):
             msg = _without_paths(str(exc), doc)
             return b"E" + json.dumps({"errors": [["file", msg]], "type": "dem"}).encode()
-        if isinstance(exc, ValueError):
+        if isinstance(exc, ValueError | ArithmeticError):
             # the core refused a combination its scenario validation let through (e.g.
-            # guidance.mpc_horizon_s shorter than one simulation step): bad input, a 422
+            # guidance.mpc_horizon_s shorter than one simulation step), or failed on one
+            # (a division by zero from a subnormal estimator.window_s): bad input, a 422;
+            # the traceback is logged, as the core should refuse such input itself
             task = doc.get("task")
-            sys.stderr.write(f"foilpath worker: {task} refused by the core: {exc}\n")
+            sys.stderr.write(f"foilpath worker: {task} refused by the core: {exc!r}\n"
+                             + ("" if isinstance(exc, ValueError) else traceback.format_exc()))
             who = "core" if task == "build" else task
             return b"E" + json.dumps({"errors": [["(root)", f"the {who} refused "
                                                   f"this scenario: {exc}"]],

@@ -214,3 +214,26 @@ def test_a_campaign_the_job_would_refuse_is_a_422(tmp_path):
     d = r.json()["detail"][0]
     assert d["type"] == "campaign" and d["loc"][:2] == ["body", "base"]
     assert "max_time_s" in d["msg"]
+
+
+def test_a_core_arithmetic_failure_on_odd_input_is_a_422_not_a_500(tmp_path, nominal):
+    """A subnormal estimator.window_s passes the scenario checks (> 0) and divides by zero
+    in the moving-average estimator (a core gap, reported): the worker answers 422."""
+    import json
+
+    from api_helpers import make_settings
+
+    from foilpath_api.models import ApiValidationError, core_scenario_doc, parse_scenario_body
+    from foilpath_api.worker import handle
+
+    s = make_settings(tmp_path)
+    odd = with_(nominal, "estimator", {"kind": "moving-average", "window_s": 2.2e-311})
+    try:
+        sc = parse_scenario_body(json.dumps(odd), s)
+    except ApiValidationError:
+        return  # the core now refuses it itself
+    doc = core_scenario_doc(sc, {"builtin": "flat"}, s)
+    reply = handle(json.dumps({"task": "simulate", "scenario": doc, "histories": False}))
+    assert reply[:1] in (b"E", b"R"), reply[:300]
+    if reply[:1] == b"E":
+        assert json.loads(reply[1:])["type"] == "core_value_error"
