@@ -364,13 +364,14 @@ class MovingAverageParams:
     Attributes
     ----------
     window_s : float
-        Averaging window W, s (Fowler & Rogers Sec. IV: 4 s).
+        Averaging window W, s (Fowler & Rogers Sec. IV: 4 s); at least 0.01 s (shorter is
+        below a simulation step, and a subnormal one divided by zero: schemathesis).
     noise_fraction : float
         σ of the noise on each component as a fraction of the true wind magnitude
         (Sec. IV: 0.1).
     """
 
-    window_s: float = setting(4.0, unit="s", gt=0.0, le=600.0)
+    window_s: float = setting(4.0, unit="s", ge=0.01, le=600.0)
     noise_fraction: float = setting(0.1, ge=0.0, le=2.0, disperse=True)
 
 
