@@ -15,6 +15,7 @@ import time
 
 import httpx
 import pytest
+from api_helpers import wait_up
 
 pytestmark = pytest.mark.slow
 
@@ -34,20 +35,6 @@ def _start(port: int, data_dir, extra_env: dict | None = None) -> subprocess.Pop
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
-def _wait_up(base: str, proc: subprocess.Popen, timeout_s: float = 90.0) -> None:
-    t_end = time.monotonic() + timeout_s
-    while time.monotonic() < t_end:
-        if proc.poll() is not None:
-            raise AssertionError(f"server exited: {proc.stderr.read().decode()[-2000:]}")
-        try:
-            if httpx.get(f"{base}/healthz", timeout=1.0).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise AssertionError("server did not come up")
-
-
 def _kill(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.send_signal(signal.SIGKILL)
@@ -59,7 +46,7 @@ def test_restart_keeps_writes_and_interrupts_campaigns(tmp_path):
     base = f"http://127.0.0.1:{port}"
     proc = _start(port, tmp_path)
     try:
-        _wait_up(base, proc)
+        wait_up(base, proc, timeout_s=90.0)
         c = httpx.Client(base_url=base, timeout=60.0)
         nominal = c.get("/v1/samples/paper-nominal").json()
         sc = c.post("/v1/scenarios", json=nominal).json()
@@ -104,7 +91,7 @@ def test_restart_keeps_writes_and_interrupts_campaigns(tmp_path):
 
     proc = _start(port, tmp_path)
     try:
-        _wait_up(base, proc)
+        wait_up(base, proc, timeout_s=90.0)
         c = httpx.Client(base_url=base, timeout=60.0)
         assert c.get(f"/v1/scenarios/{sc['id']}").json() == nominal
         assert c.get(f"/v1/simulations/{sim['id']}").json() == sim

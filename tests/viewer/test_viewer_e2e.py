@@ -33,6 +33,7 @@ from foilpath_viewer import draw, plots
 from foilpath_viewer.app import ViewerApp
 from foilpath_viewer.session import ViewerConfig
 from foilpath_viewer.tab_fly import same_plan
+from replay_record import node_names, replay_record
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
@@ -129,18 +130,7 @@ def click_tab(page, label: str) -> None:
 
 def replay_node_names(html: str) -> set[str]:
     """Scene-node names created in an HTML replay (its embedded viser recording)."""
-    import base64
-
-    import msgspec
-    import zstandard
-
-    b64 = html.split('window.__VISER_EMBED_DATA__="', 1)[1].split('"', 1)[0]
-    raw = base64.b64decode(b64)
-    inner = zstandard.ZstdDecompressor().decompress(
-        raw[8:], max_output_size=int.from_bytes(raw[:8], "little"))
-    n = int.from_bytes(inner[:8], "little")
-    rec = msgspec.msgpack.decode(inner[8:8 + n])
-    return {m[1].get("name") for m in rec["messages"] if isinstance(m[1], dict)}
+    return node_names(replay_record(html))
 
 
 def fill(page, label: str, value) -> None:

@@ -157,20 +157,12 @@ def test_html_replay_from_a_stored_flight_is_self_contained():
     assert "window.__VISER_EMBED_DATA__=" in html
     # The recording is embedded (base64 of viser's zstd-compressed msgpack) and plays the
     # flight: its duration is the flight's at the replay's speed.
-    import base64
-
-    import msgspec
-    import zstandard
     from foilpath_viewer.replay import REPLAY_SPEED
+    from replay_record import node_names, replay_record
 
-    b64 = html.split('window.__VISER_EMBED_DATA__="', 1)[1].split('"', 1)[0]
-    raw = base64.b64decode(b64)
-    inner = zstandard.ZstdDecompressor().decompress(
-        raw[8:], max_output_size=int.from_bytes(raw[:8], "little"))
-    n = int.from_bytes(inner[:8], "little")
-    rec = msgspec.msgpack.decode(inner[8:8 + n])
+    rec = replay_record(html)
     assert rec["durationSeconds"] == pytest.approx(fl.duration_s / REPLAY_SPEED, rel=0.05)
-    names = {m[1].get("name") for m in rec["messages"] if isinstance(m[1], dict)}
+    names = node_names(rec)
     assert {"/terrain/mesh", "/flight/track", "/flight/glyph", "/replans/active/path"} <= names
     # The plan active along the flight is recorded as it changes.
     active = [m for m in rec["messages"] if isinstance(m[1], dict)

@@ -298,16 +298,8 @@ class Heightfield:
                           float(self.east0_m), float(self.east0_m + (nj - 1) * self.de_m))
 
     def contains(self, north_m, east_m):
-        """True where the point lies on the grid (where lookups are not NaN).
-
-        Parameters
-        ----------
-        north_m, east_m : float or array_like
-            Points, m (broadcast together).
-
-        Returns
-        -------
-        bool or ndarray of bool
+        """True where the point (``north_m``, ``east_m``: floats or arrays, m, broadcast
+        together) lies on the grid, where lookups are not NaN: a bool, or an array of them.
         """
         ni, nj = self.shape
         fi = (np.asarray(north_m, dtype=np.float64) - self.north0_m) / self.dn_m
