@@ -433,12 +433,8 @@ def dubins_shortest(start_ne, start_heading: float, goal_ne, goal_heading: float
 
     Parameters
     ----------
-    start_ne, goal_ne : array_like (2,)
-        Start and goal positions (north, east), m.
-    start_heading, goal_heading : float
-        Headings psi, rad, clockwise from north.
-    rho : float
-        Minimum turn radius, m (> 0 and finite).
+    start_ne, start_heading, goal_ne, goal_heading, rho
+        As :func:`dubins_words` (m, rad clockwise from north, m).
     turn, band_m : int, float
         A preferred first turn (-1 left, +1 right) and how much longer, m, a word that
         starts with it may be (:func:`prefer_turn`); the defaults take the shortest.

@@ -122,14 +122,9 @@ def circle_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
 
     Parameters
     ----------
-    state : GuidanceState
-        Current state (m, m, rad).
-    target_ne : array_like (2,)
-        Target (north, east), m.
-    wind_ne : array_like (2,)
-        Wind (w_n, w_e), m/s; the high-wind rule (F4) is applied.
-    params : KinematicParams
-        Kinematic model of Eq. (6).
+    state, target_ne, wind_ne, params
+        As :func:`~foilpath.guidance.fallback.dubins.dubins_fallback` (the current state;
+        the high-wind rule F4 is applied to the wind).
     config : PlannerConfig
         Uses ``circle_radius_m`` (r_t) and ``high_wind_factor``.
     terrain : Heightfield, optional
