@@ -29,15 +29,14 @@ from ...geometry.dubins import DubinsPath, dubins_shortest
 from ...vehicle.parameters import KinematicParams
 from ..kinematics import ground_course
 from ..plan import GuidanceState, Plan, PlannerConfig
-from .margin import turn_and_glide
+from .margin import fallback_start
 from .track import (
     DEFAULT_STEP_M,
     DUBINS_RADIUS_FACTOR,
-    as_point,
     fallback_plan,
     truncate_at_contact,
 )
-from .wind import high_wind_note, planning_wind, wind_triangle
+from .wind import high_wind_note, wind_triangle
 
 _JOIN_GRID = 24
 
@@ -152,11 +151,8 @@ def circle_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
         raise ValueError(f"radius_factor must be >= 1, got {radius_factor!r}")
     if not (revolutions > 0.0 and math.isfinite(revolutions)):
         raise ValueError(f"revolutions must be positive and finite, got {revolutions!r}")
-    target = as_point(target_ne, "target_ne")
-    wind, high = planning_wind(wind_ne, params, config.high_wind_factor)
-    p0 = state.position
-    psi0, z0 = float(state.heading_rad), float(state.altitude_m)
-    margin = float(turn_and_glide(p0, z0, psi0, target, wind, params).margin_m)
+    target, wind, high, p0, psi0, z0, margin = fallback_start(
+        state, target_ne, wind_ne, params, config.high_wind_factor)
 
     wspeed = math.hypot(wind[0], wind[1])
     rho_e = required_circle_radius(wspeed, params, radius_factor)

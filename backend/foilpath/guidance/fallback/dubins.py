@@ -33,7 +33,7 @@ from ...geometry.angles import wrap_angle
 from ...geometry.dubins import DubinsPath, dubins_shortest, dubins_to_point, first_turn
 from ...vehicle.parameters import KinematicParams
 from ..plan import GuidanceState, Plan, PlannerConfig
-from .margin import turn_and_glide
+from .margin import fallback_start
 from .safe_glide import (
     TERRAIN_STRIKE_HEIGHT_M,
     TERRAIN_ZONE_HALF_LENGTH_M,
@@ -44,13 +44,12 @@ from .track import (
     DEFAULT_STEP_M,
     DUBINS_RADIUS_FACTOR,
     air_to_ground,
-    as_point,
     fallback_plan,
     lowest_ground,
     terrain_heights,
     truncate_at_contact,
 )
-from .wind import high_wind_note, planning_wind
+from .wind import high_wind_note
 
 TURN_HYSTERESIS_RAD = math.pi
 """A Dubins path re-solved with a preferred first turn (``dubins_fallback(turn=...)``)
@@ -241,11 +240,8 @@ def dubins_fallback(state: GuidanceState, target_ne, wind_ne, params: KinematicP
         raise ValueError(f"radius_factor must be >= 1, got {radius_factor!r}")
     if final_heading not in ("best", "into_wind"):
         raise ValueError(f"final_heading must be 'best' or 'into_wind', got {final_heading!r}")
-    target = as_point(target_ne, "target_ne")
-    wind, high = planning_wind(wind_ne, params, config.high_wind_factor)
-    p0 = state.position
-    psi0, z0 = float(state.heading_rad), float(state.altitude_m)
-    margin = float(turn_and_glide(p0, z0, psi0, target, wind, params).margin_m)
+    target, wind, high, p0, psi0, z0, margin = fallback_start(
+        state, target_ne, wind_ne, params, config.high_wind_factor)
     v = params.v_ss_mps
     rho = radius_factor * v / params.yaw_rate_max_rad_s
     band = TURN_HYSTERESIS_RAD * rho if turn else 0.0

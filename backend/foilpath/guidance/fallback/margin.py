@@ -237,3 +237,28 @@ def altitude_margin(state: GuidanceState, target_ne, wind_ne, params: KinematicP
     target = as_point(target_ne, "target_ne")
     return float(turn_and_glide(state.position, state.altitude_m, state.heading_rad, target, w,
                                 params).margin_m)
+
+
+class FallbackStart(NamedTuple):
+    """What the Dubins and circle fallbacks start from: the target (m), the planning wind
+    after the high-wind rule F4 (m/s) and whether it applied, the position (m), heading
+    (rad) and altitude (m) of the state, and its Eq. 12 margin (m)."""
+
+    target: np.ndarray
+    wind: np.ndarray
+    high_wind: bool
+    p0: np.ndarray
+    psi0: float
+    z0: float
+    margin_m: float
+
+
+def fallback_start(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
+                   high_wind_factor: float) -> FallbackStart:
+    """The :class:`FallbackStart` of ``state`` (Eqs. F4 and 12)."""
+    target = as_point(target_ne, "target_ne")
+    wind, high = planning_wind(wind_ne, params, high_wind_factor)
+    p0 = state.position
+    psi0, z0 = float(state.heading_rad), float(state.altitude_m)
+    margin = float(turn_and_glide(p0, z0, psi0, target, wind, params).margin_m)
+    return FallbackStart(target, wind, high, p0, psi0, z0, margin)
