@@ -24,10 +24,12 @@ import dataclasses
 import math
 import os
 import sys
-import time
+from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).parent))
+from corpus import timed_flights  # noqa: E402
 from foilpath.environment.gusts import PaperGustConfig
 from foilpath.environment.terrain import Heightfield
 from foilpath.environment.wind import SteadyWind
@@ -75,10 +77,8 @@ def setups(cases, gusts, estimator: dict, planner: PlannerConfig) -> list:
 
 def run(label: str, fs_list: list) -> dict:
     miss, rel, into, plan_ms, wall = [], [], [], [], []
-    for fs in fs_list:
-        t0 = time.perf_counter()
-        r = simulate(fs)
-        wall.append(time.perf_counter() - t0)
+    for r, w in timed_flights(fs_list):
+        wall.append(w)
         miss.append(r.miss_distance_m)
         rel.append(abs(r.landing_heading_rel_wind_deg))
         into.append(bool(r.landed_into_wind))

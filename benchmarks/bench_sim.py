@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from corpus import paper_like  # noqa: E402
+from corpus import paper_like, timed_flights  # noqa: E402
 from foilpath.progress import progress_iter  # noqa: E402
 from foilpath.scenario import build, parse_scenario, reference_kinematics  # noqa: E402
 from foilpath.sim.closed_loop import simulate  # noqa: E402
@@ -44,9 +43,8 @@ def main() -> None:
     simulate(setups[0])  # compile / load caches outside the timing
     wall, flight, plan_t, n_plans, misses = [], [], [], [], []
     for s in progress_iter(setups, sys.stderr, "flying"):
-        t0 = time.perf_counter()
-        r = simulate(s)
-        wall.append(time.perf_counter() - t0)
+        r, w = timed_flights([s])[0]
+        wall.append(w)
         flight.append(r.flight_time_s)
         plan_t.append(sum(r.planner_solve_times_s))
         n_plans.append(len(r.planner_solve_times_s))

@@ -87,3 +87,18 @@ def wide(n: int, params: KinematicParams, seed: int = 13):
         out.append(("wide", GuidanceState(pn, pe, z, hdg),
                     (wspd * math.cos(wdir), wspd * math.sin(wdir))))
     return out
+
+
+def timed_flights(setups) -> list:
+    """``(result, wall s)`` of each flight of ``setups`` (``sim.closed_loop.simulate``),
+    flown one after the other in this process."""
+    import time
+
+    from foilpath.sim.closed_loop import simulate
+
+    out = []
+    for s in setups:
+        t0 = time.perf_counter()
+        r = simulate(s)
+        out.append((r, time.perf_counter() - t0))
+    return out
