@@ -9,6 +9,7 @@ import json
 import jsonschema_rs
 import pytest
 
+from doc_helpers import with_
 from foilpath.campaign.spec import Campaign, CampaignError, load_campaign, parse_campaign
 from foilpath.scenario import (
     MAX_FILE_BYTES,
@@ -27,14 +28,10 @@ BASE = {"schema_version": 1, "handoff": {"north_m": -100.0, "east_m": 20.0, "alt
 
 
 def _doc(**changes):
-    d = copy.deepcopy(BASE)
+    d = BASE
     for path, value in changes.items():
-        node = d
-        keys = path.split("__")
-        for k in keys[:-1]:
-            node = node.setdefault(k, {})
-        node[keys[-1]] = value
-    return d
+        d = with_(d, path, value, sep="__")
+    return copy.deepcopy(d)
 
 
 def _errs(doc) -> dict:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
 
+from doc_helpers import with_  # noqa: F401  (the API tests import it from here)
 from foilpath_api.settings import Settings
 
 VIEWER = "http://127.0.0.1:8080"
@@ -20,15 +20,6 @@ def make_settings(tmp, **over) -> Settings:
     return Settings(**base)
 
 
-def with_(doc: dict, path: str, value) -> dict:
-    """Copy of ``doc`` with the dotted ``path`` set to ``value``."""
-    out = json.loads(json.dumps(doc))
-    d = out
-    keys = path.split(".")
-    for k in keys[:-1]:
-        d = d.setdefault(k, {})
-    d[keys[-1]] = value
-    return out
 
 
 def write_geotiff(path, n: int = 40, spacing_deg: float = 0.0005, lat0: float = 36.0,
