@@ -44,6 +44,7 @@ from .environment.terrain import Heightfield
 from .environment.wind import LayeredProfile, PowerLawProfile, SteadyWind, gust_config_from_spec
 from .guidance.plan import GuidanceState, PlannerConfig
 from .sim.closed_loop import FlightSetup
+from .sim.release import ForecastError, ReleasePoint, ReleaseSettings, perturbed_profile
 from .sim.settings import GuidanceSettings, flat_settings, profile_defaults
 from .units import FT
 from .vehicle.parameters import KinematicParams
@@ -232,6 +233,24 @@ class Handoff(_Model):
     heading_deg: Angle
 
 
+class ReleaseSpec(_Model):
+    """The release point (``sim.release.ReleasePoint``): where the load leaves the
+    aircraft, altitude above the target's ground, the aircraft's track and true airspeed,
+    and the canopy's opening time (docs/release.md)."""
+
+    north_m: float = Field(ge=-1e6, le=1e6)
+    east_m: float = Field(ge=-1e6, le=1e6)
+    altitude_m: float = Field(gt=0.0, le=20_000.0)
+    heading_deg: Angle
+    aircraft_speed_mps: float = Field(65.0, gt=0.0, le=300.0)
+    opening_time_s: float = Field(4.0, ge=0.0, le=60.0)
+
+    def core(self) -> ReleasePoint:
+        return ReleasePoint(self.north_m, self.east_m, self.altitude_m,
+                            math.radians(self.heading_deg), self.aircraft_speed_mps,
+                            self.opening_time_s)
+
+
 class GustSpec(_Model):
     """Gusts: ``none``; ``dryden`` (MIL-F-8785C or MIL-HDBK-1797 low-altitude forms);
     ``paper`` (σ in magnitude and direction about the mean wind, Fowler & Rogers Sec. IV.B).
@@ -378,6 +397,19 @@ SensorsSpec = settings_model(
            "heading": (HeadingSpec, HeadingSpec())})
 
 
+ReleaseGuidanceSpec = settings_model(
+    "ReleaseGuidanceSpec",
+    "The release phases (``sim.release.ReleaseSettings``; docs/release.md): deployment "
+    "model, decision and try altitudes, the energy-management pattern.",
+    settings_of(ReleaseSettings), overrides=False)
+
+ForecastErrorSpec = settings_model(
+    "ForecastErrorSpec",
+    "How the forecast differs from its base (``sim.release.ForecastError``): the base is "
+    "``forecast`` if given, else ``wind``.",
+    settings_of(ForecastError), overrides=False)
+
+
 class SimulationSpec(_Model):
     seed: int = Field(1, ge=0, le=2**63 - 1)
     dt_s: float = Field(0.02, gt=0.0, le=0.2)
@@ -398,8 +430,14 @@ class Scenario(_Model):
     description: str = Field("", max_length=5000)
     terrain: TerrainSpec = TerrainSpec(builtin="flat")
     target: Point = Point()
-    handoff: Handoff
+    handoff: Handoff | None = None
+    release: ReleaseSpec | None = None
     wind: WindSpec = WindSpec()
+    forecast: WindSpec | None = Field(None, description=(
+        "the wind the release guidance believes (same shape as wind; gusts ignored); "
+        "default: the mean profile of wind"))
+    forecast_error: ForecastErrorSpec = ForecastErrorSpec()
+    release_guidance: ReleaseGuidanceSpec = ReleaseGuidanceSpec()
     vehicle: Literal["reference"] | VehicleSpec = "reference"
     planner: PlannerSpec = PlannerSpec()
     guidance: GuidanceSpec = GuidanceSpec()
@@ -414,12 +452,23 @@ class Scenario(_Model):
         if self.vehicle != "reference" and self.planner.kinematics is not None:
             raise FieldError("vehicle", "give the planner's kinematics once: 'vehicle' is the "
                              "older spelling of 'planner.kinematics'")
+        if (self.handoff is None) == (self.release is None):
+            raise FieldError("handoff", "give exactly one of 'handoff' (terminal guidance "
+                             "from there) or 'release' (the whole drop from the release "
+                             "point)")
         v_z = reference_kinematics().v_z_mps
-        need = self.handoff.altitude_m / v_z
+        start, name = ((self.handoff, "handoff") if self.handoff is not None
+                       else (self.release, "release"))
+        need = start.altitude_m / v_z
         if need > self.simulation.max_time_s:
             raise FieldError("simulation.max_time_s", max_time_message(
-                self.handoff.altitude_m, self.simulation.max_time_s, v_z, "handoff.altitude_m"))
+                start.altitude_m, self.simulation.max_time_s, v_z, f"{name}.altitude_m"))
         return self
+
+    @property
+    def start(self):
+        """The block the flight starts from: ``handoff`` or ``release``."""
+        return self.handoff if self.handoff is not None else self.release
 
     @property
     def source(self) -> str:
@@ -693,7 +742,9 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
     if terrain is None:
         terrain = _load_terrain(sc, src)
     tn, te = sc.target.north_m, sc.target.east_m
-    hn, he = sc.handoff.north_m, sc.handoff.east_m
+    start = sc.start
+    where = "handoff" if sc.handoff is not None else "release"
+    hn, he = start.north_m, start.east_m
     errs = []
     g_t = float(terrain.height(tn, te))
     if math.isnan(g_t):
@@ -701,16 +752,17 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
                      f"{_bounds_text(terrain)}"))
     g_h = float(terrain.height(hn, he))
     if math.isnan(g_h):
-        errs.append(("handoff", f"({hn:.1f}, {he:.1f}) m is outside the terrain grid "
+        errs.append((where, f"({hn:.1f}, {he:.1f}) m is outside the terrain grid "
                      f"{_bounds_text(terrain)}"))
     if errs:
         raise ScenarioError(errs, src)
-    if sc.handoff.altitude_m <= g_h - g_t:
-        raise ScenarioError([("handoff.altitude_m", f"{sc.handoff.altitude_m:.1f} m is below the "
-                              f"ground under the hand-off point ({g_h - g_t:.1f} m above the "
+    if start.altitude_m <= g_h - g_t:
+        point = "hand-off" if where == "handoff" else "release"
+        raise ScenarioError([(f"{where}.altitude_m", f"{start.altitude_m:.1f} m is below the "
+                              f"ground under the {point} point ({g_h - g_t:.1f} m above the "
                               "target's ground)")], src)
     rel = terrain.relative_to(g_t)
-    state = GuidanceState(hn, he, sc.handoff.altitude_m, math.radians(sc.handoff.heading_deg))
+    state = GuidanceState(hn, he, start.altitude_m, math.radians(start.heading_deg))
     mean = mean_wind_of(sc, src)
     kin = kinematics_of(sc)
     cfg = planner_config_of(sc)
@@ -728,9 +780,27 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
         mean_wind=mean, gusts=gusts, estimator=sc.estimator.core_spec(), kinematics=kin,
         planner=cfg, guidance=guidance_settings_of(sc), dt_s=sc.simulation.dt_s,
         max_time_s=sc.simulation.max_time_s, target_ground_elevation_m=g_t,
-        height_datum=terrain.datum, sensors=SensorConfig.from_spec(sc.sensors.model_dump()))
-    return ScenarioSetup(sc, rel, g_t, (tn, te), state, mean.at(sc.handoff.altitude_m), kin,
+        height_datum=terrain.datum, sensors=SensorConfig.from_spec(sc.sensors.model_dump()),
+        **_release_of(sc, mean, src))
+    return ScenarioSetup(sc, rel, g_t, (tn, te), state, mean.at(start.altitude_m), kin,
                          cfg, flight)
+
+
+def _release_of(sc: Scenario, mean, source: str) -> dict:
+    """The release fields of the FlightSetup (none for a hand-off scenario): the release
+    point, the release guidance's settings, and the forecast (``forecast`` or the mean
+    profile of ``wind``, seen through ``forecast_error``)."""
+    if sc.release is None:
+        return {}
+    try:
+        settings = ReleaseSettings(**sc.release_guidance.model_dump())
+    except ValueError as exc:
+        raise ScenarioError([("release_guidance", str(exc))], source) from None
+    base = (mean if sc.forecast is None
+            else _mean_wind(sc.forecast, source, "forecast", sc))
+    fc = perturbed_profile(base, ForecastError(**sc.forecast_error.model_dump()))
+    return {"release": sc.release.core(), "release_settings": settings,
+            "forecast_wind": None if fc is mean else fc}
 
 
 W20_HEIGHT_M = 20 * FT
@@ -740,18 +810,23 @@ W20_HEIGHT_M = 20 * FT
 def mean_wind_of(sc: Scenario, source: str | None = None):
     """Mean wind model of the scenario (steady, power law or layers)."""
     src = source or sc.source or sc.name
-    w, prof = sc.wind, sc.wind.profile
+    return _mean_wind(sc.wind, src, "wind", sc)
+
+
+def _mean_wind(w: WindSpec, src: str, where: str, sc: Scenario):
+    """Mean wind model of a ``wind``-shaped block (``where``: its field name)."""
+    prof = w.profile
     if prof.kind == "power-law":
         return PowerLawProfile.from_meteorological(w.speed_mps, w.from_deg,
                                                    ref_height_m=prof.reference_altitude_m,
                                                    exponent=prof.exponent)
     if prof.kind == "layers":
         if not prof.layers or len(prof.layers) < 2:
-            raise ScenarioError([("wind.profile.layers", "give at least two "
+            raise ScenarioError([(f"{where}.profile.layers", "give at least two "
                                   "(altitude_m, speed_mps, from_deg) rows")], src)
         alts, spd, frm = zip(*prof.layers)
         if any(b <= a for a, b in zip(alts, alts[1:])):
-            raise ScenarioError([("wind.profile.layers", "altitudes must increase")], src)
+            raise ScenarioError([(f"{where}.profile.layers", "altitudes must increase")], src)
         return LayeredProfile.from_meteorological(list(alts), list(spd), list(frm))
     return SteadyWind.from_meteorological(w.speed_mps, w.from_deg)
 

@@ -25,6 +25,7 @@ from .declare import Setting, settings_of
 from .environment.estimator import ESTIMATOR_KINDS
 from .environment.sensors import BaroConfig, GnssConfig, HeadingConfig, SensorConfig
 from .guidance.plan import PlannerConfig
+from .sim.release import ForecastError, ReleaseSettings
 from .sim.settings import PROFILES, FlareSettings, flat_settings, profile_defaults
 
 
@@ -78,6 +79,10 @@ def blocks() -> tuple[Block, ...]:
     for block, dc in (("gnss", GnssConfig), ("baro", BaroConfig), ("heading", HeadingConfig)):
         out.append(Block(f"sensors.{block}", f"foilpath.environment.sensors.{dc.__name__}",
                          settings_of(dc), f"dispersions.sensors.{block}", fixed=True))
+    out.append(Block("release_guidance", "foilpath.sim.release.ReleaseSettings",
+                     settings_of(ReleaseSettings), "dispersions.release_guidance"))
+    out.append(Block("forecast_error", "foilpath.sim.release.ForecastError",
+                     settings_of(ForecastError), "dispersions.forecast_error", fixed=True))
     return tuple(out)
 
 

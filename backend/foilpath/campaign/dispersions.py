@@ -19,8 +19,11 @@ normals: V_ss, V_z, k_yr), ``altitude``, ``position`` (per try: position, then h
 ``sensing`` (the sensor settings given as ranges, GNSS, barometer then heading fields in
 their declared order; then the flare height and brake), ``settings`` (the
 ``dispersions.guidance`` then ``dispersions.planner`` settings given as ranges, in their
-declared order).  A fixed value draws nothing.  Streams are only ever appended
-(``sensing``, then ``settings``), so the earlier streams' draws are the same with or
+declared order), ``release`` (a base from a release point: altitude, position, exit
+heading; then the ``release_guidance`` settings given as ranges), ``forecast`` (the
+``forecast_error`` settings given as ranges, in their declared order).  A fixed value
+draws nothing.  Streams are only ever appended (``sensing``, then ``settings``, then
+``release`` and ``forecast``), so the earlier streams' draws are the same with or
 without the later ones.
 """
 
@@ -47,12 +50,14 @@ from ..scenario import (
     parse_scenario,
     planner_config_of,
 )
+from ..sim.release import ForecastError, ReleaseSettings
 from ..sim.settings import FlareSettings, flat_settings
 from ..units import wrap_deg
 from ..vehicle.parameters import KinematicParams
 from .spec import Campaign, DiscRegion, RectangleRegion, SquareRegion, Uniform
 
-STREAMS = ("wind", "vehicle", "altitude", "position", "estimator", "sensing", "settings")
+STREAMS = ("wind", "vehicle", "altitude", "position", "estimator", "sensing", "settings",
+           "release", "forecast")
 """Named per-run dispersion streams, in spawn order."""
 
 
@@ -229,6 +234,10 @@ def make_run_scenario(campaign: Campaign, k: int, guidance: str | None = None) -
                      else [dataclasses.replace(st, name=n) for n, st in settings])
             doc[block].update(_values(sub, names, gens["settings"]))
 
+    if base.release is not None:
+        _release(doc, campaign, gens)
+        return parse_scenario(doc, doc["name"])
+
     # hand-off: altitude (stream "altitude"), then position and heading (stream "position")
     hd = d.handoff
     alt = hd.altitude_m.draw(gens["altitude"]) if hd.altitude_m is not None \
@@ -238,6 +247,30 @@ def make_run_scenario(campaign: Campaign, k: int, guidance: str | None = None) -
     n, e, heading_deg = _handoff(campaign, partial, kin, alt, gens["position"])
     doc["handoff"].update(north_m=n, east_m=e, heading_deg=heading_deg)
     return parse_scenario(doc, doc["name"])
+
+
+def _release(doc: dict, campaign: Campaign, gens: dict) -> None:
+    """A base from a release point: the release altitude, position (about the base
+    release point) and exit heading, then the release guidance settings (stream
+    ``release``); the forecast error (stream ``forecast``)."""
+    d, base = campaign.dispersions, campaign.base.release
+    rel, rng = doc["release"], gens["release"]
+    rd = d.release
+    if rd is not None:
+        if rd.altitude_m is not None:
+            rel["altitude_m"] = rd.altitude_m.draw(rng)
+        if rd.region is not None:
+            rel["north_m"], rel["east_m"] = sample_region(rd.region, (base.north_m,
+                                                                      base.east_m), rng)
+        if rd.heading_spread_deg is not None:
+            rel["heading_deg"] = wrap_deg(base.heading_deg + float(
+                rng.uniform(-rd.heading_spread_deg, rd.heading_spread_deg)))
+    if d.release_guidance is not None:
+        doc["release_guidance"].update(_values(d.release_guidance,
+                                               settings_of(ReleaseSettings), rng))
+    if d.forecast_error is not None:
+        doc["forecast_error"].update(_values(d.forecast_error, settings_of(ForecastError),
+                                             gens["forecast"]))
 
 
 def _handoff(campaign: Campaign, sc: Scenario, kin: KinematicParams, alt: float,

@@ -88,6 +88,7 @@ class RunRecord:
     planner_v_ss_mps: float = math.nan
     last_event_replan_reason: str = ""
     last_event_replan_height_m: float = math.nan
+    phase_times_s: tuple = ()
 
     @property
     def ok(self) -> bool:
@@ -140,6 +141,9 @@ class RunRecord:
                                   "height_m": _j(self.last_event_replan_height_m)},
             "planner_v_ss_mps": _j(self.planner_v_ss_mps),
         }
+        if self.phase_times_s:
+            # a run from a release point (``handoff`` is then the hand-off flown)
+            doc["phase_times_s"] = {k: _j(v) for k, v in self.phase_times_s}
         if timings:
             doc["planner_time"] = {k: _j(v) for k, v in self.planner_time_stats().items()}
             doc["planner_times_s"] = [float(t) for t in self.planner_times_s]
@@ -164,7 +168,7 @@ class RunRecord:
 
         (last_reason, last_h), (event_reason, event_h) = start(replans), start(events)
         return cls(
-            **_draw_fields(index, scenario),
+            **{**_draw_fields(index, scenario), **_phase_fields(result)},
             final_plan_kind=_kind(flown[-1].plan) if flown else "",
             last_replan_reason=last_reason, last_replan_height_m=last_h,
             last_event_replan_reason=event_reason, last_event_replan_height_m=event_h,
@@ -193,10 +197,28 @@ class RunRecord:
                    error=error)
 
 
+def _phase_fields(result) -> dict:
+    """A flight from a release point: the time in each phase, s, and the state at the
+    hand-off to terminal guidance (as the run's ``handoff_*``); nothing for a flight from
+    a hand-off (its record stays as it was)."""
+    if getattr(result, "deployment", None) is None:
+        return {}
+    from ..sim.results import phase_durations
+
+    dur = phase_durations(result.phases, float(result.flight_time_s))
+    out = {"phase_times_s": tuple((k, float(v)) for k, v in dur.items())}
+    term = [p for p in result.phases if p.phase == "terminal"]
+    if term:
+        p = term[0]
+        out.update(handoff_north_m=p.north_m, handoff_east_m=p.east_m,
+                   handoff_altitude_m=p.start_altitude_m, handoff_heading_deg=math.nan)
+    return out
+
+
 def _draw_fields(index: int, sc) -> dict:
     from ..scenario import kinematics_of
 
-    h, w = sc.handoff, sc.wind
+    h, w = sc.start, sc.wind
     return {"index": index, "seed": sc.simulation.seed, "guidance": sc.guidance.method,
             "handoff_north_m": h.north_m, "handoff_east_m": h.east_m,
             "handoff_altitude_m": h.altitude_m, "handoff_heading_deg": h.heading_deg,

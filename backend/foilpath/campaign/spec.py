@@ -48,6 +48,7 @@ from ..scenario import (
     resolve_terrain_file,
     validate_document,
 )
+from ..sim.release import ForecastError, ReleaseSettings
 from ..sim.settings import FlareSettings, flat_settings
 
 SCHEMA_VERSION = 1
@@ -143,6 +144,23 @@ class HandoffDispersion(_Model):
     positive_margin_only: bool = False
     min_terrain_clearance_m: float | None = Field(None, ge=0.0, le=5000.0)
     max_tries: int = Field(1000, ge=1, le=1_000_000)
+
+    @field_validator("altitude_m")
+    @classmethod
+    def _altitude(cls, v):
+        if v is not None and not (0.0 < v.min and v.max <= 20_000.0):
+            raise ValueError("altitudes must be in (0, 20000] m")
+        return v
+
+
+class ReleaseDispersion(_Model):
+    """Release point of a base scenario that starts from ``release`` (docs/release.md):
+    position in a region about the base release point, altitude, and the exit heading
+    (the base's ± U(``heading_spread_deg``))."""
+
+    region: Region | None = None
+    altitude_m: Uniform | None = None
+    heading_spread_deg: float | None = Field(None, ge=0.0, le=180.0)
 
     @field_validator("altitude_m")
     @classmethod
@@ -338,6 +356,19 @@ PlannerDispersion = dispersion_model(
     settings_of(PlannerConfig), values=False, fixed=False)
 
 
+ForecastErrorDispersion = dispersion_model(
+    "ForecastErrorDispersion",
+    "The forecast error of every run (``sim.release.ForecastError``: speed factor, "
+    "direction offset, height shift of the layers): numbers or ranges drawn per run.",
+    settings_of(ForecastError), values=False)
+
+ReleaseGuidanceDispersion = dispersion_model(
+    "ReleaseGuidanceDispersion",
+    "Per-run values of the base scenario's ``release_guidance`` settings declared "
+    "dispersable (docs/settings.md).", settings_of(ReleaseSettings), values=False,
+    fixed=False)
+
+
 class VehicleDispersion(_Model):
     """Scatter of the **planner's kinematic model** about the base vehicle (relative σ).
 
@@ -361,6 +392,9 @@ class Dispersions(_Model):
     flare: FlareDispersion | None = None
     guidance: GuidanceDispersion | None = None
     planner: PlannerDispersion | None = None
+    release: ReleaseDispersion | None = None
+    forecast_error: ForecastErrorDispersion | None = None
+    release_guidance: ReleaseGuidanceDispersion | None = None
 
     @model_validator(mode="after")
     def _flare_once(self):
@@ -403,7 +437,26 @@ class Campaign(_Model):
 
     @model_validator(mode="after")
     def _reachable(self):
-        """Every drawn hand-off must be able to reach the ground within the time limit."""
+        """Every drawn hand-off must be able to reach the ground within the time limit;
+        the start dispersions fit the base (``handoff`` or ``release``)."""
+        d = self.dispersions
+        if self.base.release is not None:
+            if d.handoff != HandoffDispersion():
+                raise FieldError("dispersions.handoff", "the base starts from 'release': "
+                                 "disperse it with 'dispersions.release'")
+            alt = d.release.altitude_m if d.release is not None else None
+            top = alt.max if alt is not None else self.base.release.altitude_m
+            v_z = reference_kinematics().v_z_mps
+            limit = self.base.simulation.max_time_s
+            if top / v_z > limit:
+                where = ("dispersions.release.altitude_m" if alt is not None
+                         else "base.release.altitude_m")
+                raise FieldError("base.simulation.max_time_s",
+                                 max_time_message(top, limit, v_z, where + " (max)"))
+            return self
+        if d.release is not None:
+            raise FieldError("dispersions.release", "the base starts from 'handoff', not "
+                             "from a release point")
         alt = self.dispersions.handoff.altitude_m
         top = alt.max if alt is not None else self.base.handoff.altitude_m
         v_z = reference_kinematics().v_z_mps

@@ -449,6 +449,10 @@ class CampaignSummary:
         across it (positive to the right of downwind), m (:func:`wind_frame_offsets`).
     bias_runs : int
         Landed runs with a wind direction (the sample of the two biases).
+    phase_times : dict
+        Campaigns from a release point: per phase, the runs' time in it (mean, median,
+        max, s), and the height at the hand-off to terminal guidance (mean, min, max, m);
+        empty otherwise.
     """
 
     name: str
@@ -486,6 +490,7 @@ class CampaignSummary:
     bias_along_wind_m: float = math.nan
     bias_cross_wind_m: float = math.nan
     bias_runs: int = 0
+    phase_times: dict = field(default_factory=dict)
 
     @property
     def cep50_ci95_m(self) -> tuple:
@@ -556,6 +561,7 @@ class CampaignSummary:
                               "wind: along positive downwind, cross positive to the right of "
                               "the downwind direction"},
             "miss_breakdown": self.miss_breakdown.to_json(),
+            **({"phases": self.phase_times} if self.phase_times else {}),
         }
 
 
@@ -609,7 +615,42 @@ def summarize(result: CampaignResult) -> CampaignSummary:
         miss_breakdown=miss_breakdown(landed, base_v_ss_mps(result.campaign)),
         bias_along_wind_m=float(along.mean()) if along.size else math.nan,
         bias_cross_wind_m=float(cross.mean()) if cross.size else math.nan,
-        bias_runs=int(along.size))
+        bias_runs=int(along.size), phase_times=phase_statistics(ok))
+
+
+def phase_statistics(records) -> dict:
+    """Time in each flight phase over the runs from a release point (mean, median, max,
+    s) and the height at their hand-off (mean, min, max, m); {} without such runs."""
+    runs = [r for r in records if r.phase_times_s]
+    if not runs:
+        return {}
+    from ..sim.release import PHASES
+
+    out: dict = {"runs": len(runs), "time_in_phase_s": {}}
+    for ph in PHASES:
+        t = np.array([dict(r.phase_times_s).get(ph, 0.0) for r in runs], dtype=float)
+        out["time_in_phase_s"][ph] = {"mean": _r(t.mean()), "median": _r(np.median(t)),
+                                      "max": _r(t.max())}
+    h = np.array([r.handoff_altitude_m for r in runs], dtype=float)
+    h = h[np.isfinite(h)]
+    out["handoff_altitude_m"] = ({"mean": _r(h.mean()), "min": _r(h.min()),
+                                  "max": _r(h.max())} if h.size else None)
+    return out
+
+
+def _phase_row(s) -> str:
+    p = s.phase_times
+    if not p:
+        return "n/a"
+    t = p["time_in_phase_s"]
+    return " / ".join(f"{_m(t[k]['mean'], 0)}" for k in t) + " s"
+
+
+def _handoff_row(s) -> str:
+    h = s.phase_times.get("handoff_altitude_m") if s.phase_times else None
+    if not h:
+        return "n/a"
+    return f"{_m(h['mean'], 0)} m ({_m(h['min'], 0)}..{_m(h['max'], 0)})"
 
 
 def base_v_ss_mps(campaign) -> float:
@@ -648,12 +689,20 @@ _ROWS = (
     ("wall time", lambda s: f"{s.wall_time_s:.1f} s"),
 )
 
+_PHASE_ROWS = (
+    ("mean time deploy/home/EM/terminal/flare", _phase_row),
+    ("height at hand-off (mean, range)", _handoff_row),
+)
+"""Rows of campaigns from a release point (shown when any summary has phase times)."""
+
 
 def format_table(summaries: list[CampaignSummary], breakdown: bool = True) -> str:
     """Side-by-side text table of one or more summaries (one column per summary), then
     (``breakdown``) the miss breakdown of each (:func:`format_breakdown`)."""
     head = [""] + [f"{s.name} [{s.label}]" for s in summaries]
-    rows = [head] + [[label] + [_safe(f, s) for s in summaries] for label, f in _ROWS]
+    extra = _PHASE_ROWS if any(s.phase_times for s in summaries) else ()
+    rows = [head] + [[label] + [_safe(f, s) for s in summaries]
+                     for label, f in _ROWS + extra]
     text = _columns(rows)
     if breakdown:
         text += "".join("\n\n" + format_breakdown(s) for s in summaries)

@@ -72,6 +72,7 @@ from .glide_control import brake_commands, brake_polar, energy_brake, glide_brak
 from .homing_handover import handover_plan, handover_wanted
 from .loop_state import FlightSetup, FlightUpdate, LoopState, Nav, low_pass, lp_gain
 from .reference import ActivePlan, predict_state
+from .release import PHASE_CODES, HeadingHold, ReleaseGuide, deployment
 from .results import (
     CALM_WIND_MPS,
     HISTORY_FIELDS,
@@ -79,6 +80,7 @@ from .results import (
     SENSED_HISTORY_FIELDS,
     Event,
     EventKind,
+    PhaseRecord,
     PlanRecord,
     ReplanReason,
     SimulationResult,
@@ -146,12 +148,23 @@ class Flight:
         self.target = np.asarray(fs.target_ne, dtype=float)
         self.hf_args = fs.terrain.kernel_args
         st0 = fs.state
+        self.phases: list[PhaseRecord] = []
+        self.phase_code = PHASE_CODES["terminal"]
+        self.guide = self.deploy = None
+        t_start = 0.0
+        if fs.release is not None:
+            # a drop from the release point: the opening in closed form (sim.release)
+            dep = deployment(fs.release, self.v_air_trim, fs.mean_wind, fs.release_settings)
+            self.deploy = dep
+            st0 = GuidanceState(dep.north_m, dep.east_m, dep.altitude_m,
+                                math.atan2(math.sin(dep.heading_rad), math.cos(dep.heading_rad)))
+            t_start = dep.time_s
         self.h0 = st0.altitude_m
         w0 = self.wind.mean_at(self.h0)
         x = initial_state(fs.vehicle, st0.north_m, st0.east_m, self.h0, st0.heading_rad,
                           (w0[0], w0[1], 0.0), trimmed=tr)
         # every mutable part of the flight; the plan flown is set once the initial plan is
-        self.s = s = LoopState(t=0.0, k=0, x=x, x_prev=x, active=None)
+        self.s = s = LoopState(t=t_start, k=0, x=x, x_prev=x, active=None)
         self.mpc = _controller(fs.fit, self.dt, self.g)
         self.mpc.reset()
         self.events: list[Event] = []
@@ -167,6 +180,9 @@ class Flight:
 
         g0 = bilinear_height(*self.hf_args, st0.north_m, st0.east_m)
         agl0 = self.h0 - (0.0 if math.isnan(g0) else g0)
+        if fs.release is not None:
+            self._start_release(st0, agl0, psi_nav=float(x[sd.X_PSI]))
+            return
         warm = (float(getattr(self.est, "window_s", 0.0))
                 if fs.estimator_warm_start and not self.est.uses_navigation else 0.0)
         for k in range(-int(round(warm / self.dt)), 0):
@@ -203,6 +219,122 @@ class Flight:
             self._event(0.0, EventKind.FALLBACK_ENTRY, first.kind)
         self.a_lp = lp_gain(self.dt, self.g.tracking.crab_filter_s)
         self.a_ct = lp_gain(self.dt, self.g.tracking.cross_track_filter_s)
+        self._phase(0.0, "terminal", "hand-off to terminal guidance", st0.north_m,
+                    st0.east_m, st0.altitude_m)
+
+    # ----------------------------------------------------------------- release phases
+    def _phase(self, t: float, phase: str, reason: str, n: float, e: float, h: float) -> None:
+        """The flight enters ``phase``: a PhaseRecord and, in a flight from a release
+        point, an event of kind ``phase`` (a hand-off flight's event log is unchanged)."""
+        self.phases.append(PhaseRecord(phase, float(t), float(h), float(n), float(e), reason))
+        self.phase_code = PHASE_CODES[phase]
+        if self.fs.release is not None:
+            self._event(t, EventKind.PHASE, f"{phase}: {reason}")
+
+    def _start_release(self, st0: GuidanceState, agl0: float, psi_nav: float) -> None:
+        """A flight from the release point: the estimator's first sample at the open
+        canopy, the deployment and first phase records (sim.release)."""
+        fs, s, dep, rp = self.fs, self.s, self.deploy, self.fs.release
+        t0 = s.t
+        self.w_first = self.wind.sample(t0, self.h0, self.v_air_trim, self.dt,
+                                        height_agl_m=agl0)
+        self.est.update(t0, (self.w_first.w_n, self.w_first.w_e), self.dt)
+        x = s.x
+        if self.nav is not None or self.est.uses_navigation:
+            v0 = sd.ned_velocity(x)
+            sol = (self.nav.update(t0, st0.north_m, st0.east_m, self.h0, v0[0], v0[1],
+                                   psi_nav) if self.nav is not None else None)
+            if self.est.uses_navigation:
+                self.est.observe(t0, (sol.v_north_mps, sol.v_east_mps) if sol
+                                 else (v0[0], v0[1]),
+                                 unwrap_near(sol.yaw_rad, psi_nav) if sol else psi_nav)
+        self.a_plan = lp_gain(self.dt, self.g.replanning.plan_wind_filter_s)
+        self.a_app = lp_gain(self.dt, self.g.replanning.approach_wind_filter_s)
+        self.a_lp = lp_gain(self.dt, self.g.tracking.crab_filter_s)
+        self.a_ct = lp_gain(self.dt, self.g.tracking.cross_track_filter_s)
+        w0 = self.est.estimate()
+        s.wind_plan = [w0[0], w0[1]]
+        s.wind_app = [w0[0], w0[1]]
+        s.wind_lp, s.psi_nav = [w0[0], w0[1]], psi_nav
+        self._phase(0.0, "deployment",
+                    f"release at {rp.altitude_m:.0f} m, {rp.aircraft_speed_mps:.0f} m/s: "
+                    f"forward throw {dep.forward_throw_m:.0f} m, height lost "
+                    f"{dep.height_loss_m:.0f} m in {dep.time_s:g} s",
+                    rp.north_m, rp.east_m, rp.altitude_m)
+        forecast = fs.forecast_wind if fs.forecast_wind is not None else fs.mean_wind
+        kin = fs.kinematics
+        self.guide = ReleaseGuide(fs.release_settings, self.target, forecast, kin.v_ss_mps,
+                                  kin.v_z_mps, fs.terrain)
+        self.hold = HeadingHold(float(x[sd.X_PSI]))
+        phase, why = self.guide.start(st0.north_m, st0.east_m, st0.altitude_m, (w0[0], w0[1]))
+        if phase == "terminal":
+            p = self._solve(t0, st0, ReplanReason.INITIAL, None)
+            self._handoff(t0, st0, p, why)
+        else:
+            self._phase(t0, phase, why, st0.north_m, st0.east_m, st0.altitude_m)
+
+    def _handoff(self, t: float, state: GuidanceState, plan: Plan, reason: str) -> None:
+        """Terminal guidance takes over at ``t`` from ``state`` with ``plan`` (its initial
+        plan, flown at once), as at a scenario's hand-off."""
+        s = self.s
+        self.h0 = state.altitude_m  # Eq. 14 scales d_max by the height over the hand-off's
+        self._commit(t, plan, ReplanReason.INITIAL)
+        west = self.est.estimate()
+        s.active = self._active(plan, t)
+        s.bezier_planning_over = plan.kind == PlanKind.DUBINS
+        s.planner_timed_out = s.planner_timed_out or bool(plan.timed_out)
+        s.wind_lp = [west[0], west[1]]
+        s.last_replan = s.last_plan_made = s.last_retry = t
+        s.homing_check = t - 1.0
+        if plan.kind in (PlanKind.CIRCLE, PlanKind.DUBINS):
+            self._event(t, EventKind.FALLBACK_ENTRY, plan.kind)
+        self._phase(t, "terminal", reason, state.north_m, state.east_m, state.altitude_m)
+
+    def release_stage(self, nav: Nav) -> bool:
+        """The release phases' guidance this step (homing, energy management; the exit
+        test once a check period).  False once terminal guidance has taken over."""
+        s, gd = self.s, self.guide
+        low_pass(s.wind_lp, self.est.estimate(), self.a_lp)
+        w = (s.wind_lp[0], s.wind_lp[1])
+        if gd.check_due(s.t):
+            why = gd.update_phase(nav.north_m, nav.east_m, nav.altitude_m, w)
+            if why is not None:
+                self._phase(s.t, gd.phase, why, nav.north_m, nav.east_m, nav.altitude_m)
+            cfg = gd.cfg
+            low = nav.height_m <= cfg.terrain_margin_m  # close to the ground under it
+            if nav.altitude_m <= cfg.try_altitude_m or low:
+                psi = math.atan2(math.sin(nav.yaw_rad), math.cos(nav.yaw_rad))
+                st = GuidanceState(nav.north_m, nav.east_m, nav.altitude_m, psi)
+                p = self._solve(s.t, st, ReplanReason.INITIAL, None)
+                ok = (p.kind == PlanKind.BEZIER and p.altitude_margin_m > 0.0) or (
+                    gd.high_wind and p.kind == PlanKind.DRIFT)
+                if ok:
+                    why = (f"the terminal planner returns a {p.kind} path"
+                           + (f" ({p.n_curves} curves)" if p.n_curves else "")
+                           + f" with margin {p.altitude_margin_m:.1f} m at "
+                           f"{nav.altitude_m:.0f} m")
+                elif nav.altitude_m <= cfg.decision_altitude_m:
+                    ok = True
+                    why = (f"decision altitude {cfg.decision_altitude_m:.0f} m reached "
+                           f"({nav.altitude_m:.0f} m, {nav.height_m:.0f} m above the ground)")
+                elif low:
+                    ok = True
+                    why = (f"{nav.height_m:.0f} m above the ground under the vehicle, within "
+                           f"the terrain margin {cfg.terrain_margin_m:.0f} m")
+                if ok:
+                    self._handoff(s.t, st, p, why)
+                    return False
+        self.hold.yaw = gd.command(s.t, nav.north_m, nav.east_m, nav.altitude_m, w)
+        return True
+
+    def release_control(self, nav: Nav) -> float:
+        """The MPC on the release guidance's yaw, no symmetric brake; the plant's inputs.
+        Returns δ_a."""
+        s = self.s
+        da = self.mpc.command(s.t, nav.yaw_rad, nav.yaw_rate_rad_s, self.hold)
+        s.cmd[0], s.cmd[1] = brake_commands(da, 0.0)
+        self._actuate()
+        return da
 
     # ----------------------------------------------------------------- logging
     def _event(self, t: float, kind: EventKind, detail: str = "") -> None:
@@ -546,16 +678,25 @@ class Flight:
                 s.t_flare = s.t
                 self._event(s.t, EventKind.FLARE, f"{nav.height_m:.1f} m above the ground "
                             f"(sensed): both brakes +{fl.brake:g}")
+                self._phase(s.t, "flare", f"flare height {fl.height_m:g} m reached "
+                            f"({nav.height_m:.1f} m sensed)", nav.north_m, nav.east_m,
+                            nav.altitude_m)
             cmd[0] = min(1.0, cmd[0] + fl.brake)
             cmd[1] = min(1.0, cmd[1] + fl.brake)
-        s.brakes = sd.actuator_step(s.brakes, cmd, self.dt, sd.ACTUATOR_RATE_MAX)
+        self._actuate()
+        return da
+
+    def _actuate(self) -> None:
+        """The rate/range-limited actuators on this step's brake commands; the plant's
+        inputs (brakes, true wind)."""
+        s = self.s
+        s.brakes = sd.actuator_step(s.brakes, s.cmd, self.dt, sd.ACTUATOR_RATE_MAX)
         u, w = s.u, s.wind
         u[sd.U_DS] = 0.5 * (s.brakes[0] + s.brakes[1])
         u[sd.U_DA] = s.brakes[1] - s.brakes[0]
         u[sd.U_WN] = w.w_n
         u[sd.U_WE] = w.w_e
         u[sd.U_WD] = -w.w_up
-        return da
 
     def _glide(self, nav: Nav) -> float:
         """Both brakes on a Bézier plan (``GlideSettings``): the energy brake before its FAP,
@@ -653,7 +794,9 @@ class Flight:
                           ("wind_true_east_mps", w.w_e), ("wind_true_up_mps", w.w_up),
                           ("wind_est_north_mps", west[0]), ("wind_est_east_mps", west[1]),
                           ("d_err_m", s.d_err),
-                          ("desired_yaw_rad", float(s.active(np.array([s.t]))[0]))):
+                          ("desired_yaw_rad", float(s.active(np.array([s.t]))[0])
+                           if s.active is not None else self.hold.yaw),
+                          ("phase", self.phase_code)):
             hist[name].append(float(val))
 
     def advance(self, truth: tuple) -> None:
@@ -695,6 +838,12 @@ class Flight:
         if truth is None:
             return False
         nav = self.sense(truth)
+        if s.active is None and self.release_stage(nav):
+            # the release phases (sim.release): no terminal plan yet
+            da = self.release_control(nav)
+            self.record(truth, nav, da)
+            self.advance(truth)
+            return s.end is None
         self.replan(nav)
         if (self.polar is not None and self.g.glide.homing_wind_ratio > 0.0
                 and self.g.method == "bezier" and not s.homing):
@@ -775,7 +924,10 @@ class Flight:
             height_datum=fs.height_datum, max_time_s=float(fs.max_time_s),
             touchdown_vertical_speed_mps=v_td[2],
             touchdown_horizontal_speed_mps=math.hypot(v_td[0], v_td[1]),
-            flare_start_s=math.nan if s.t_flare is None else s.t_flare)
+            flare_start_s=math.nan if s.t_flare is None else s.t_flare,
+            phases=tuple(self.phases),
+            deployment=None if self.deploy is None else {
+                k_: round(float(v), 3) + 0.0 for k_, v in dataclasses.asdict(self.deploy).items()})
         return self._result
 
 
@@ -809,4 +961,9 @@ def initial_plan(setup) -> Plan:
     ``setup`` is what :func:`simulate` takes; the returned :class:`Plan` is bit for bit
     the first record of ``simulate(setup).plans``.
     """
-    return Flight(setup).records[0].plan
+    f = Flight(setup)
+    while not f.records and f.step():
+        pass  # a flight from a release point: its first plan is made at the hand-off
+    if not f.records:
+        raise ValueError("the flight ended before terminal guidance took over: no plan")
+    return f.records[0].plan

@@ -19,6 +19,7 @@ from ..vehicle import sixdof as sd
 from ..vehicle.parameters import KinematicParams
 from ..vehicle.reference import REFERENCE_FIT, REFERENCE_VEHICLE, SixDofParams, VehicleFit
 from .reference import ActivePlan
+from .release import ReleasePoint, ReleaseSettings
 from .settings import FOILPATH_PLANNER, GuidanceSettings
 
 __all__ = ["FlightSetup", "FlightUpdate", "LoopState", "Nav", "low_pass", "lp_gain"]
@@ -78,6 +79,12 @@ class FlightSetup:
     sensors : SensorConfig
         Navigation sensors (environment.sensors); disabled by default: the guidance and
         the MPC read the true state.
+    release : ReleasePoint or None
+        A flight from a release point (``state`` is then ignored): deployment, homing,
+        energy management, then terminal guidance (``sim.release``).
+    release_settings : ReleaseSettings
+    forecast_wind : mean wind or None
+        What the release guidance believes (None: ``mean_wind``, the truth's mean).
     estimator_warm_start : bool
         A moving-average estimator has already averaged the wind at the hand-off altitude
         over its window when terminal guidance takes over (the vehicle was flying before
@@ -106,6 +113,9 @@ class FlightSetup:
     height_datum: str = "target ground"
     sensors: SensorConfig = field(default_factory=SensorConfig)
     estimator_warm_start: bool = True
+    release: ReleasePoint | None = None
+    release_settings: ReleaseSettings = field(default_factory=ReleaseSettings)
+    forecast_wind: object = None
 
 
 

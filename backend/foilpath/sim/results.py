@@ -139,6 +139,48 @@ class EventKind(StrEnum):
     TIME_LIMIT = "time limit"
     GROUND_CONTACT = "ground contact"
     ERROR = "error"
+    PHASE = "phase"
+    """The flight entered a new phase (``PhaseRecord``; sim.release.PHASES)."""
+
+
+@dataclass(frozen=True)
+class PhaseRecord:
+    """One phase of the flight (sim.release.PHASES): when and where it began, and why.
+
+    Attributes
+    ----------
+    phase : str
+        "deployment", "homing", "energy-management", "terminal" or "flare".
+    start_s : float
+        Time from release (from hand-off for a flight that starts at the hand-off), s.
+    start_altitude_m : float
+        Height above the target's ground at the start, m.
+    north_m, east_m : float
+        Position at the start, m.
+    reason : str
+        Why the phase began.
+    """
+
+    phase: str
+    start_s: float
+    start_altitude_m: float
+    north_m: float
+    east_m: float
+    reason: str = ""
+
+    def to_json(self) -> dict:
+        return {"phase": self.phase, "start_s": _r(self.start_s),
+                "start_altitude_m": _r(self.start_altitude_m), "north_m": _r(self.north_m),
+                "east_m": _r(self.east_m), "reason": self.reason}
+
+
+def phase_durations(phases, t_end: float) -> dict:
+    """Time spent in each phase of ``phases`` (PhaseRecord sequence) up to ``t_end``, s."""
+    out: dict = {}
+    for a, b in zip(phases, tuple(phases[1:]) + (None,)):
+        end = t_end if b is None else b.start_s
+        out[a.phase] = out.get(a.phase, 0.0) + max(end - a.start_s, 0.0)
+    return out
 
 
 @dataclass(frozen=True)
@@ -198,7 +240,11 @@ class PlanRecord:
 HISTORY_FIELDS = ("t_s", "north_m", "east_m", "altitude_m", "roll_rad", "pitch_rad", "yaw_rad",
                   "airspeed_mps", "brake_left", "brake_right", "delta_a_cmd",
                   "wind_true_north_mps", "wind_true_east_mps", "wind_true_up_mps",
-                  "wind_est_north_mps", "wind_est_east_mps", "d_err_m", "desired_yaw_rad")
+                  "wind_est_north_mps", "wind_est_east_mps", "d_err_m", "desired_yaw_rad",
+                  "phase")
+"""History names; ``phase`` is the integer code of the flight phase
+(``sim.release.PHASES``: 0 deployment, 1 homing, 2 energy management, 3 terminal,
+4 flare)."""
 
 SENSED_HISTORY_FIELDS = ("sensed_north_m", "sensed_east_m", "sensed_altitude_m",
                          "sensed_yaw_rad", "sensed_v_north_mps", "sensed_v_east_mps",
@@ -263,6 +309,10 @@ class SimulationResult:
         When the flare began, s; NaN when there was none.
     profile : str
         The guidance profile flown ("foilpath" or "paper"; ``sim.settings``).
+    phases : tuple of PhaseRecord
+        The flight's phases in flight order (a flight from a hand-off: terminal, flare).
+    deployment : dict or None
+        A flight from a release point: the opening (``sim.release.Deployment``).
     """
 
     scenario_name: str
@@ -291,6 +341,8 @@ class SimulationResult:
     touchdown_horizontal_speed_mps: float = math.nan
     flare_start_s: float = math.nan
     profile: str = "foilpath"
+    phases: tuple = ()
+    deployment: dict | None = None
 
     @property
     def fallback_plans(self) -> int:
@@ -335,6 +387,10 @@ class SimulationResult:
                 + "; by reason: " + ", ".join(f"{r} x{n}" for r, n in sorted(reasons.items()))
                 + f"; first {_kind(first.plan)} at {fmt(first.t_s)} s, last "
                 f"{_kind(last.plan)} at {fmt(last.t_s)} s")
+        if self.deployment is not None and self.phases:
+            lines.append("  phases: " + "; ".join(
+                f"{p.phase} {fmt(p.start_s)} s at {fmt(p.start_altitude_m, 0)} m"
+                for p in self.phases))
         flags = []
         if self.fallback_plans:
             fb = Counter(p.plan.kind for p in self.plans if p.plan.kind in FALLBACK_KINDS)
@@ -390,6 +446,11 @@ class SimulationResult:
                            "flare_start_s": _r(self.flare_start_s)}
                           if landed else None),
         }
+        if self.deployment is not None:
+            # a flight from a release point; a hand-off flight's JSON stays as it was
+            # (benchmarks/records.py): its phases are terminal and flare, on the object
+            doc["phases"] = [p.to_json() for p in self.phases]
+            doc["deployment"] = self.deployment
         if with_histories:
             doc["histories"] = {k: [_r(v, 4) for v in np.asarray(a, dtype=float)]
                                 for k, a in self.histories.items()}
