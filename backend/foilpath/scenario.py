@@ -272,13 +272,29 @@ class GustSpec(_Model):
 
 
 class ProfileSpec(_Model):
-    """Mean-wind altitude profile: power law about a reference height, or layers."""
+    """Mean-wind altitude profile: power law about a reference height, layers, or winds
+    aloft from a ``file`` (``format`` ``wyoming``, ``csv`` or ``grib2``; ``time`` picks a
+    GRIB2 forecast time; a relative path is resolved from the scenario's folder;
+    docs/release.md).  With a file, ``speed_mps``/``from_deg`` of the block are unused."""
 
-    kind: Literal["uniform", "power-law", "layers"] = "uniform"
+    kind: Literal["uniform", "power-law", "layers", "file"] = "uniform"
     reference_altitude_m: float = Field(10.0, gt=0.0)
     exponent: float = Field(1.0 / 7.0, ge=0.0, le=1.0)
     layers: list[tuple[float, float, float]] | None = Field(
         None, description="(altitude_m, speed_mps, from_deg) rows, increasing altitude")
+    file: str | None = Field(None, min_length=1, max_length=4096)
+    format: Literal["wyoming", "csv", "grib2"] | None = None
+    time: str | None = Field(None, max_length=64, description="ISO 8601 time of a GRIB2 "
+                             "profile (the forecast time nearest it)")
+
+    @model_validator(mode="after")
+    def _file(self):
+        if self.kind == "file":
+            if self.file is None or self.format is None:
+                raise FieldError("file", "a file profile needs 'file' and 'format'")
+        elif self.file is not None or self.format is not None or self.time is not None:
+            raise FieldError("file", "'file', 'format' and 'time' belong to kind 'file'")
+        return self
 
 
 class WindSpec(_Model):
@@ -594,10 +610,17 @@ def read_json_file(path: str | Path, error_cls: type = None, kind: str = "scenar
 
 
 def resolve_terrain_file(doc: Any, base_dir: str | Path | None) -> Any:
-    """``doc`` (a decoded scenario) with a relative ``terrain.file`` made relative to
+    """``doc`` (a decoded scenario) with a relative ``terrain.file`` (and a relative
+    winds-aloft ``wind.profile.file`` / ``forecast.profile.file``) made relative to
     ``base_dir`` (the folder of the file that names it); anything else unchanged."""
     if base_dir is None or not isinstance(doc, dict):
         return doc
+    for block in ("wind", "forecast"):
+        w = doc.get(block)
+        prof = w.get("profile") if isinstance(w, dict) else None
+        f = prof.get("file") if isinstance(prof, dict) else None
+        if isinstance(f, str) and f and not Path(f).is_absolute():
+            doc = {**doc, block: {**w, "profile": {**prof, "file": str(Path(base_dir) / f)}}}
     terrain = doc.get("terrain")
     if not isinstance(terrain, dict) or not isinstance(terrain.get("file"), str):
         return doc
@@ -763,7 +786,8 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
                               "target's ground)")], src)
     rel = terrain.relative_to(g_t)
     state = GuidanceState(hn, he, start.altitude_m, math.radians(start.heading_deg))
-    mean = mean_wind_of(sc, src)
+    mean = mean_wind_of(sc, src, ground_elevation_m=g_t,
+                        lat_lon=target_lat_lon_of(terrain, (tn, te)))
     kin = kinematics_of(sc)
     cfg = planner_config_of(sc)
     gspec = sc.wind.gusts.model_dump()
@@ -781,12 +805,12 @@ def build(sc: Scenario, terrain: Heightfield | None = None, source: str | None =
         planner=cfg, guidance=guidance_settings_of(sc), dt_s=sc.simulation.dt_s,
         max_time_s=sc.simulation.max_time_s, target_ground_elevation_m=g_t,
         height_datum=terrain.datum, sensors=SensorConfig.from_spec(sc.sensors.model_dump()),
-        **_release_of(sc, mean, src))
+        **_release_of(sc, mean, src, g_t, target_lat_lon_of(terrain, (tn, te))))
     return ScenarioSetup(sc, rel, g_t, (tn, te), state, mean.at(start.altitude_m), kin,
                          cfg, flight)
 
 
-def _release_of(sc: Scenario, mean, source: str) -> dict:
+def _release_of(sc: Scenario, mean, source: str, ground: float, lat_lon) -> dict:
     """The release fields of the FlightSetup (none for a hand-off scenario): the release
     point, the release guidance's settings, and the forecast (``forecast`` or the mean
     profile of ``wind``, seen through ``forecast_error``)."""
@@ -797,7 +821,7 @@ def _release_of(sc: Scenario, mean, source: str) -> dict:
     except ValueError as exc:
         raise ScenarioError([("release_guidance", str(exc))], source) from None
     base = (mean if sc.forecast is None
-            else _mean_wind(sc.forecast, source, "forecast", sc))
+            else _mean_wind(sc.forecast, source, "forecast", ground, lat_lon))
     fc = perturbed_profile(base, ForecastError(**sc.forecast_error.model_dump()))
     return {"release": sc.release.core(), "release_settings": settings,
             "forecast_wind": None if fc is mean else fc}
@@ -807,15 +831,38 @@ W20_HEIGHT_M = 20 * FT
 """Height of MIL-F-8785C's W20 (20 ft), m."""
 
 
-def mean_wind_of(sc: Scenario, source: str | None = None):
-    """Mean wind model of the scenario (steady, power law or layers)."""
+def target_lat_lon_of(terrain: Heightfield, target_ne) -> tuple | None:
+    """The target's latitude/longitude from the terrain's georeference, or None."""
+    from .io.winds_aloft import target_lat_lon
+    return target_lat_lon(getattr(terrain, "georef", None), target_ne)
+
+
+def mean_wind_of(sc: Scenario, source: str | None = None, ground_elevation_m=None,
+                 lat_lon=None):
+    """Mean wind model of the scenario (steady, power law, layers or a winds-aloft file).
+
+    A file profile with heights above MSL needs the target's ground elevation
+    (``ground_elevation_m``; loaded from the terrain when not given) and a GRIB2 one the
+    target's latitude/longitude (``lat_lon``; from the terrain's georeference)."""
     src = source or sc.source or sc.name
-    return _mean_wind(sc.wind, src, "wind", sc)
+    if sc.wind.profile.kind == "file" and ground_elevation_m is None:
+        terrain = _load_terrain(sc, src)
+        ground_elevation_m = float(terrain.height(sc.target.north_m, sc.target.east_m))
+        lat_lon = target_lat_lon_of(terrain, (sc.target.north_m, sc.target.east_m))
+    return _mean_wind(sc.wind, src, "wind", ground_elevation_m or 0.0, lat_lon)
 
 
-def _mean_wind(w: WindSpec, src: str, where: str, sc: Scenario):
+def _mean_wind(w: WindSpec, src: str, where: str, ground_elevation_m: float = 0.0,
+               lat_lon=None):
     """Mean wind model of a ``wind``-shaped block (``where``: its field name)."""
     prof = w.profile
+    if prof.kind == "file":
+        from .io.winds_aloft import WindFileError, read_winds_aloft
+        try:
+            return read_winds_aloft(prof.file, prof.format, ground_elevation_m, lat_lon,
+                                    prof.time)
+        except WindFileError as exc:
+            raise ScenarioError([(f"{where}.profile.file", str(exc))], src) from None
     if prof.kind == "power-law":
         return PowerLawProfile.from_meteorological(w.speed_mps, w.from_deg,
                                                    ref_height_m=prof.reference_altitude_m,

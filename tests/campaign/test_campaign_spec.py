@@ -22,7 +22,7 @@ def _errs(doc) -> dict:
 
 def test_presets_exist_and_validate():
     assert set(preset_names()) == {"paper-flat", "waimea-canyon", "mount-washington",
-                                   "jacksboro"}
+                                   "jacksboro", "waimea-canyon-release"}
     for name in preset_names():
         c = load_campaign(name)
         assert c.name == name and c.runs >= 100 and c.method == "bezier"

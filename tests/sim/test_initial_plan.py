@@ -53,7 +53,10 @@ def test_cli_plan_is_the_flights_first_plan(name, tmp_path, capsys):
     doc = json.loads(out.read_text())
     setup = build(load_scenario(name))
     flown = simulate(setup).plans[0]
-    assert flown.reason == "initial" and flown.t_s == 0.0
+    # a drop from a release point makes its first plan at the hand-off (sim.release)
+    t_hand = 0.0 if setup.flight.release is None else next(
+        p.start_s for p in simulate(setup).phases if p.phase == "terminal")
+    assert flown.reason == "initial" and flown.t_s == t_hand
     _same_plan(doc, flown.plan.to_json())
     # the planner alone is the second, labelled answer
     raw = doc["raw_plan"]

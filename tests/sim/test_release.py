@@ -188,7 +188,7 @@ def test_no_surplus_homes_straight_to_the_target():
 def test_high_wind_holds_into_the_wind():
     strong = SteadyWind.from_meteorological(9.0, 180.0)  # above 1.05 V_ss
     r = simulate(_flat_setup(ReleasePoint(-500.0, 0.0, 600.0, 0.0), strong))
-    assert "holding into the wind" in r.phases[1].reason
+    assert "holding into the wind" in r.phases[1].reason and "forecast" in r.phases[1].reason
     assert r.phases[2].phase == "terminal"
     # while holding, the vehicle faced south (into a wind from the south)
     sel = r.histories["phase"] == PHASE_CODES["homing"]

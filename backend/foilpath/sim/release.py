@@ -418,13 +418,14 @@ class ReleaseGuide:
     def start(self, n: float, e: float, h: float, wind_ne) -> tuple[str, str]:
         """The phase after deployment and its reason: terminal with no surplus height,
         homing otherwise (into the wind in a high wind)."""
-        w_f = self.forecast.at(h)
-        wmax = max(math.hypot(*w_f), math.hypot(*wind_ne))
+        # the forecast decides (the estimate has seen one sample of a gusty wind yet)
+        wmax = math.hypot(*self.forecast.at(h))
         if wmax >= self.cfg.high_wind_ratio * self.v:
             self.high_wind = True
             self.phase = "homing"
-            return "homing", (f"wind {wmax:.1f} m/s at or above {self.cfg.high_wind_ratio:g} "
-                              f"V_ss: holding into the wind until the decision altitude")
+            return "homing", (f"forecast wind {wmax:.1f} m/s at or above "
+                              f"{self.cfg.high_wind_ratio:g} V_ss: holding into the wind "
+                              "until the terminal planner takes over")
         if h <= self.cfg.try_altitude_m:
             self.phase = "terminal"
             return "terminal", (f"opened at {h:.0f} m, at or below the try altitude "
