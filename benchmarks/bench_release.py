@@ -46,18 +46,20 @@ HELD_OUT_SEED = 424242
 def speed() -> dict:
     base = load_scenario("waimea-canyon-release").to_json()
     simulate(build(parse_scenario(base)))  # warm the kernels, not timed
-    walls, misses = [], []
+    walls, cpus, misses = [], [], []
     for k in range(N_SPEED):
         doc = json.loads(json.dumps(base))
         doc["simulation"]["seed"] = 9001 + k
         setup = build(parse_scenario(doc))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = simulate(setup)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
         misses.append(r.miss_distance_m)
-    w = np.array(walls)
+    w, c = np.array(walls), np.array(cpus)
     return {"flights": N_SPEED, "median_s": float(np.median(w)),
             "p95_s": float(np.percentile(w, 95)), "max_s": float(w.max()),
+            "cpu_median_s": float(np.median(c)), "cpu_p95_s": float(np.percentile(c, 95)),
             "median_miss_m": float(np.nanmedian(misses))}
 
 
@@ -95,9 +97,11 @@ def main() -> int:
           "runs per accuracy set (held-out seeds)")
     sp = speed()
     ok_speed = sp["median_s"] <= 2.0
-    print(f"1. speed, one core: median {sp['median_s']:.2f} s, p95 {sp['p95_s']:.2f} s, "
+    print(f"1. speed, one core: wall median {sp['median_s']:.2f} s, p95 {sp['p95_s']:.2f} s, "
           f"max {sp['max_s']:.2f} s per 1500 m flight (target median <= 2 s: "
-          f"{'PASS' if ok_speed else 'FAIL'}); median miss {sp['median_miss_m']:.1f} m")
+          f"{'PASS' if ok_speed else 'FAIL'}); CPU time median {sp['cpu_median_s']:.2f} s, "
+          f"p95 {sp['cpu_p95_s']:.2f} s (the wall figure on a shared machine is the CPU "
+          f"figure plus waiting); median miss {sp['median_miss_m']:.1f} m")
     with LocalExecutor(2) as ex:
         s1, m1, rel1, _ = accuracy(False, ex)
         s2, m2, rel2, wall2 = accuracy(True, ex)

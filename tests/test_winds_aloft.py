@@ -221,3 +221,16 @@ def test_forecast_from_a_file(tmp_path):
     fc = build(load_scenario(sp)).flight.forecast_wind
     assert fc.at(1300.0) == pytest.approx(wind_vector(6.5 * 1.2, 30.0), abs=1e-9)
     assert math.isfinite(fc.at(0.0)[0])
+
+
+def test_cli_wind_prints_and_plots(tmp_path, capsys):
+    from foilpath.cli import main
+
+    p = tmp_path / "w.csv"
+    p.write_text(CSV_MSL)
+    png = tmp_path / "w.png"
+    assert main(["wind", str(p), "--ground-elevation-m", "254", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "3 levels" in out and "1046.0" in out and png.stat().st_size > 1000
+    assert main(["wind", str(tmp_path / "missing.txt")]) == 2
+    assert "missing.txt: cannot read" in capsys.readouterr().err

@@ -167,6 +167,35 @@ def cmd_simulate(args) -> int:
     return status[0]
 
 
+def cmd_wind(args) -> int:
+    from .io.winds_aloft import WindFileError, read_winds_aloft
+    from .units import wind_from
+
+    fmt = args.format or ("csv" if args.file.lower().endswith(".csv") else
+                          "grib2" if args.file.lower().endswith((".grib2", ".grb2", ".grib"))
+                          else "wyoming")
+    lat_lon = (args.lat, args.lon) if args.lat is not None and args.lon is not None else None
+    try:
+        prof = read_winds_aloft(args.file, fmt, args.ground_elevation_m, lat_lon, args.time)
+    except WindFileError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{args.file} ({fmt}): {len(prof.altitudes_m)} levels, heights above the target's "
+          f"ground (MSL minus {args.ground_elevation_m:g} m)")
+    print(f"  {'height_m':>10s} {'speed_mps':>10s} {'from_deg':>9s}")
+    for h in prof.altitudes_m:
+        spd, frm = wind_from(*prof.at(h))
+        print(f"  {h:10.1f} {spd:10.2f} {frm:9.1f}")
+    if args.plot:
+        from .reports import plot_wind_profile
+        out = _check_outputs(output_file, Path(args.plot), "--plot")
+        if out is None:
+            return 2
+        plot_wind_profile(prof, out, title=f"{Path(args.file).name} ({fmt})")
+        print(f"  plot: {out}")
+    return 0
+
+
 def cmd_identify(args) -> int:
     from .vehicle.identify import identify
 
@@ -226,6 +255,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-histories", action="store_true", help="omit time histories")
     s.add_argument("--plot", help="write a PNG of the flight (a directory for several)")
     s.set_defaults(func=cmd_simulate)
+    w = sub.add_parser("wind", help="print (and plot) a winds-aloft file as the profile "
+                       "a scenario would fly")
+    w.add_argument("file", help="a Wyoming TEXT:LIST sounding, a CSV table or a GRIB2 file")
+    w.add_argument("--format", choices=("wyoming", "csv", "grib2"),
+                   help="default: from the extension (.csv, .grib2), else wyoming")
+    w.add_argument("--ground-elevation-m", type=float, default=0.0,
+                   help="the target's ground above MSL, m (MSL heights are made relative)")
+    w.add_argument("--lat", type=float, help="GRIB2: the target's latitude, deg")
+    w.add_argument("--lon", type=float, help="GRIB2: the target's longitude, deg")
+    w.add_argument("--time", help="GRIB2: ISO 8601 time (the nearest forecast time)")
+    w.add_argument("--plot", help="write a PNG of speed and direction against height")
+    w.set_defaults(func=cmd_wind)
     i = sub.add_parser("identify", help="identify planner and MPC parameters from the 6DOF")
     i.add_argument("--out", help="write the identification as JSON")
     i.set_defaults(func=cmd_identify)

@@ -47,6 +47,35 @@ def plot_flight(result, path: str | Path, terrain=None, target_ne=(0.0, 0.0)) ->
     return out
 
 
+def plot_wind_profile(profile, path: str | Path, title: str = "") -> Path:
+    """Speed (m/s) and from-direction (deg) of a LayeredProfile against height above the
+    target's ground (m): its levels as dots, the linear interpolation between them."""
+    from .units import wind_from
+
+    plt = _plt()
+    hs = np.asarray(profile.altitudes_m, dtype=float)
+    fine = np.linspace(hs.min(), hs.max(), 200)
+    sp, fr = zip(*(wind_from(*profile.at(float(h))) for h in fine))
+    sp0, fr0 = zip(*(wind_from(*profile.at(float(h))) for h in hs))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 6), sharey=True, constrained_layout=True)
+    a1.plot(sp, fine, "-", color="C0")
+    a1.plot(sp0, hs, "o", color="C0")
+    a1.set_xlabel("speed, m/s")
+    a1.set_ylabel("height above the target's ground, m")
+    a2.plot(fr, fine, ".", ms=2, color="C1")
+    a2.plot(fr0, hs, "o", color="C1")
+    a2.set_xlabel("direction the wind blows from, deg")
+    a2.set_xlim(0, 360)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    fig.suptitle(title or "winds aloft")
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return out
+
+
 def wind_arrow_label(wind_n, wind_e) -> str:
     """Label of the wind arrow from the flight's true-wind samples (m/s)."""
     wn, we = float(np.mean(wind_n)), float(np.mean(wind_e))

@@ -102,6 +102,9 @@ RESUME_MARGIN_M = 2.0
 −this, m (a Bézier plan is accepted at most z_r = 0.6 m low, and its path via the FAP is
 longer than Eq. 12's direct turn and glide)."""
 
+RELEASE_MPC_DT_S = 0.1
+"""Update period of the MPC during the release phases (homing, energy management), s."""
+
 _FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
 
@@ -266,6 +269,10 @@ class Flight:
         self.guide = ReleaseGuide(fs.release_settings, self.target, forecast, kin.v_ss_mps,
                                   kin.v_z_mps, fs.terrain)
         self.hold = HeadingHold(float(x[sd.X_PSI]))
+        # the release phases fly slow heading holds: the same MPC at RELEASE_MPC_DT_S
+        # (its command held in between), a fifth of the terminal loop's cost per step
+        self.mpc_release = _controller(fs.fit, max(self.dt, RELEASE_MPC_DT_S), self.g)
+        self.mpc_release.reset()
         phase, why = self.guide.start(st0.north_m, st0.east_m, st0.altitude_m, (w0[0], w0[1]))
         if phase == "terminal":
             p = self._solve(t0, st0, ReplanReason.INITIAL, None)
@@ -331,7 +338,7 @@ class Flight:
         """The MPC on the release guidance's yaw, no symmetric brake; the plant's inputs.
         Returns δ_a."""
         s = self.s
-        da = self.mpc.command(s.t, nav.yaw_rad, nav.yaw_rate_rad_s, self.hold)
+        da = self.mpc_release.command(s.t, nav.yaw_rad, nav.yaw_rate_rad_s, self.hold)
         s.cmd[0], s.cmd[1] = brake_commands(da, 0.0)
         self._actuate()
         return da
