@@ -228,3 +228,18 @@ def test_scenario_release_settings_checked():
 
 def test_phase_table():
     assert PHASES == ("deployment", "homing", "energy-management", "terminal", "flare")
+
+
+def test_a_wrong_high_wind_forecast_is_unlearned():
+    """The forecast says 9 m/s (above 1.05 V_ss), the air moves at 4: the vehicle holds
+    into the wind at first, then (after the settling time) the slow estimate ends the
+    hold and it homes to the pattern."""
+    truth = SteadyWind.from_meteorological(4.0, 180.0)
+    fc = SteadyWind.from_meteorological(9.0, 180.0)
+    r = simulate(_flat_setup(ReleasePoint(-1200.0, 0.0, 1000.0, 0.0), truth,
+                             forecast_wind=fc))
+    reasons = [(p.phase, p.reason) for p in r.phases]
+    assert reasons[1][0] == "homing" and "holding into the wind" in reasons[1][1]
+    assert reasons[2][0] == "homing" and "below the high-wind hold" in reasons[2][1]
+    assert r.phases[2].start_s - r.phases[1].start_s >= 10.0
+    assert r.miss_distance_m < 30.0

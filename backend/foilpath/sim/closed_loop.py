@@ -72,7 +72,7 @@ from .glide_control import brake_commands, brake_polar, energy_brake, glide_brak
 from .homing_handover import handover_plan, handover_wanted
 from .loop_state import FlightSetup, FlightUpdate, LoopState, Nav, low_pass, lp_gain
 from .reference import ActivePlan, predict_state
-from .release import PHASE_CODES, HeadingHold, ReleaseGuide, deployment
+from .release import PHASE_CODES, WIND_FILTER_S, HeadingHold, ReleaseGuide, deployment
 from .results import (
     CALM_WIND_MPS,
     HISTORY_FIELDS,
@@ -273,7 +273,10 @@ class Flight:
         # (its command held in between), a fifth of the terminal loop's cost per step
         self.mpc_release = _controller(fs.fit, max(self.dt, RELEASE_MPC_DT_S), self.g)
         self.mpc_release.reset()
-        phase, why = self.guide.start(st0.north_m, st0.east_m, st0.altitude_m, (w0[0], w0[1]))
+        self.wind_slow = [w0[0], w0[1]]
+        self.a_slow = lp_gain(self.dt, WIND_FILTER_S)
+        phase, why = self.guide.start(st0.north_m, st0.east_m, st0.altitude_m,
+                                      (w0[0], w0[1]), t0)
         if phase == "terminal":
             p = self._solve(t0, st0, ReplanReason.INITIAL, None)
             self._handoff(t0, st0, p, why)
@@ -301,9 +304,15 @@ class Flight:
         """The release phases' guidance this step (homing, energy management; the exit
         test once a check period).  False once terminal guidance has taken over."""
         s, gd = self.s, self.guide
-        low_pass(s.wind_lp, self.est.estimate(), self.a_lp)
+        west = self.est.estimate()
+        low_pass(s.wind_lp, west, self.a_lp)
+        low_pass(self.wind_slow, west, self.a_slow)
         w = (s.wind_lp[0], s.wind_lp[1])
         if gd.check_due(s.t):
+            why = gd.update_mode(s.t, nav.north_m, nav.east_m, nav.altitude_m,
+                                 (self.wind_slow[0], self.wind_slow[1]))
+            if why is not None:
+                self._phase(s.t, "homing", why, nav.north_m, nav.east_m, nav.altitude_m)
             why = gd.update_phase(nav.north_m, nav.east_m, nav.altitude_m, w)
             if why is not None:
                 self._phase(s.t, gd.phase, why, nav.north_m, nav.east_m, nav.altitude_m)

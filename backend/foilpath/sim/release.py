@@ -42,6 +42,13 @@ PHASE_CODES = {p: i for i, p in enumerate(PHASES)}
 G0 = 9.80665
 """Standard gravity, m/s²."""
 
+SETTLE_S = 10.0
+"""After opening, the release guidance decides by the forecast for this long, then by
+the slow wind estimate (``WIND_FILTER_S``), s."""
+
+WIND_FILTER_S = 10.0
+"""Time constant of the slow wind estimate the release guidance learns from, s."""
+
 
 @dataclass(frozen=True)
 class ReleasePoint:
@@ -388,6 +395,7 @@ class ReleaseGuide:
         self.t_side = 0.0
         self.high_wind = False
         self.no_surplus = False
+        self.t_open = 0.0
 
     def band_wind(self, h: float) -> tuple[float, float]:
         """The forecast's mean wind between the decision altitude and ``h``, m/s (the
@@ -415,9 +423,11 @@ class ReleaseGuide:
             return -math.inf
         return h - self.cfg.decision_altitude_m - d / gs * self.vz
 
-    def start(self, n: float, e: float, h: float, wind_ne) -> tuple[str, str]:
+    def start(self, n: float, e: float, h: float, wind_ne, t: float = 0.0
+              ) -> tuple[str, str]:
         """The phase after deployment and its reason: terminal with no surplus height,
         homing otherwise (into the wind in a high wind)."""
+        self.t_open = t
         # the forecast decides (the estimate has seen one sample of a gusty wind yet)
         wmax = math.hypot(*self.forecast.at(h))
         if wmax >= self.cfg.high_wind_ratio * self.v:
@@ -447,6 +457,45 @@ class ReleaseGuide:
             return False
         self.t_check = t
         return True
+
+    def learned_band_wind(self, h: float, wind_slow) -> tuple[float, float]:
+        """The forecast's wind of the descent to the pattern corrected by what the
+        estimator has measured here: band wind + (slow estimate − forecast at h), m/s."""
+        b, f = self.band_wind(h), self.forecast.at(h)
+        return (b[0] + wind_slow[0] - f[0], b[1] + wind_slow[1] - f[1])
+
+    def update_mode(self, t: float, n: float, e: float, h: float, wind_slow) -> str | None:
+        """While homing, once the estimator has settled (``settle_s`` after opening): the
+        high-wind hold follows the slow estimate (in at ``high_wind_ratio`` V_ss, out
+        below 0.95 of that), and the surplus is recomputed with the learned wind (no
+        surplus left: straight toward the target).  Returns the new homing reason."""
+        if self.phase != "homing" or t - self.t_open < SETTLE_S:
+            return None
+        w = math.hypot(*wind_slow)
+        lim = self.cfg.high_wind_ratio * self.v
+        if self.high_wind:
+            if w >= 0.95 * lim:
+                return None
+            self.high_wind = False
+            sur = self.surplus_m(n, e, h, self.learned_band_wind(h, wind_slow))
+            if sur < self.cfg.surplus_min_m:
+                self.aim, self.no_surplus = self.target, True
+                return (f"estimated wind {w:.1f} m/s below the high-wind hold, no surplus "
+                        f"height ({sur:.0f} m): straight toward the target")
+            self.aim, self.no_surplus = self.centre, False
+            return (f"estimated wind {w:.1f} m/s below the high-wind hold, surplus height "
+                    f"{sur:.0f} m: toward the energy-management point {self.rule}")
+        if w >= lim:
+            self.high_wind = True
+            return (f"estimated wind {w:.1f} m/s at or above {self.cfg.high_wind_ratio:g} "
+                    "V_ss: holding into the wind until the terminal planner takes over")
+        if not self.no_surplus:
+            sur = self.surplus_m(n, e, h, self.learned_band_wind(h, wind_slow))
+            if sur < 0.0:
+                self.aim, self.no_surplus = self.target, True
+                return (f"no surplus height left in the learned wind ({sur:.0f} m): "
+                        "straight toward the target, no energy management")
+        return None
 
     def update_phase(self, n: float, e: float, h: float, wind_ne) -> str | None:
         """Homing → energy management on reaching the pattern (once a check period);
