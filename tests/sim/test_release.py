@@ -243,3 +243,20 @@ def test_a_wrong_high_wind_forecast_is_unlearned():
     assert reasons[2][0] == "homing" and "below the high-wind hold" in reasons[2][1]
     assert r.phases[2].start_s - r.phases[1].start_s >= 10.0
     assert r.miss_distance_m < 30.0
+
+
+@pytest.mark.parametrize("pattern", ["racetrack", "figure-eight", "s-turns"])
+def test_energy_management_patterns_stay_inside_their_radius(pattern):
+    cfg = ReleaseSettings(em_pattern=pattern)
+    r = simulate(_flat_setup(ReleasePoint(-700.0, -100.0, 1000.0, 0.0), LAYERS,
+                             release_settings=cfg))
+    names = [p.phase for p in r.phases]
+    assert "energy-management" in names and names.index("terminal") > names.index(
+        "energy-management")
+    (cn, ce), radius, _ = em_point((0.0, 0.0), LAYERS, cfg, 4.11)
+    h = r.histories
+    sel = h["phase"] == PHASE_CODES["energy-management"]
+    d = np.hypot(h["north_m"][sel] - cn, h["east_m"][sel] - ce)
+    # the turns overshoot the pattern by about a turn radius (V / psi_dot_max ~ 10 m)
+    assert d.max() <= radius + 60.0
+    assert r.miss_distance_m < 30.0

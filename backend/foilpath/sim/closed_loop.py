@@ -26,6 +26,14 @@ default):
 6. :meth:`~Flight.record` — histories at the output rate;
 7. :meth:`~Flight.advance` — one RK4 step of the 6DOF plant.
 
+A flight from a release point (``FlightSetup.release``; :mod:`foilpath.sim.release`,
+docs/release.md) starts after the canopy's opening (closed form) with no plan: until the
+hand-off, stages 3-5 are :meth:`~Flight.release_stage` (homing, energy management, the
+exit test once a second) and :meth:`~Flight.release_control` (the MPC on the release
+guidance's yaw at 10 Hz, brakes off); the hand-off makes the terminal phase's initial
+plan (:meth:`~Flight._handoff`) and the stages above take over.  A flight from a hand-off
+runs exactly as before.
+
 A caller can drive it (:meth:`Flight.updates` yields the new plans, events and history
 samples every so many steps, and stops between two steps when the caller stops
 iterating); :func:`simulate` runs it to the end and returns the
