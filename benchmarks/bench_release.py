@@ -26,6 +26,7 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import json  # noqa: E402
+import resource  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -81,20 +82,31 @@ def _campaign(gusty: bool) -> Campaign:
     return Campaign.model_validate(doc)
 
 
-def accuracy(gusty: bool, ex) -> tuple:
+def _children_cpu_s() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def accuracy(gusty: bool) -> tuple:
+    """One accuracy set on its own 2-worker pool: (summary, misses, landing headings,
+    wall s, CPU s of the workers)."""
     c = _campaign(gusty)
+    cpu0 = _children_cpu_s()
     t0 = time.perf_counter()
-    res = run_campaign(c, ex)
+    with LocalExecutor(2) as ex:
+        res = run_campaign(c, ex)
     wall = time.perf_counter() - t0
+    cpu = _children_cpu_s() - cpu0  # the pool's processes, reaped when it closed
     s = summarize(res)
     miss = np.array([r.miss_m for r in res.records if r.landed])
     rel = np.array([r.landing_heading_rel_wind_deg for r in res.records if r.landed])
-    return s, miss, rel, wall
+    return s, miss, rel, wall, cpu
 
 
 def main() -> int:
     print(f"bench-release: waimea-canyon-release, {N_SPEED} flights for speed, {N_RUNS} "
-          "runs per accuracy set (held-out seeds)")
+          "runs per accuracy set (held-out seeds); load average "
+          + " / ".join(f"{x:.1f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores")
     sp = speed()
     ok_speed = sp["median_s"] <= 2.0
     print(f"1. speed, one core: wall median {sp['median_s']:.2f} s, p95 {sp['p95_s']:.2f} s, "
@@ -102,9 +114,8 @@ def main() -> int:
           f"{'PASS' if ok_speed else 'FAIL'}); CPU time median {sp['cpu_median_s']:.2f} s, "
           f"p95 {sp['cpu_p95_s']:.2f} s (the wall figure on a shared machine is the CPU "
           f"figure plus waiting); median miss {sp['median_miss_m']:.1f} m")
-    with LocalExecutor(2) as ex:
-        s1, m1, rel1, _ = accuracy(False, ex)
-        s2, m2, rel2, wall2 = accuracy(True, ex)
+    s1, m1, rel1, _, _ = accuracy(False)
+    s2, m2, rel2, wall2, cpu2 = accuracy(True)
     med, mx = float(np.median(m1)), float(np.max(m1))
     into = bool(np.all(np.abs(rel1[np.isfinite(rel1)]) <= 45.0))
     ok1 = (med <= 10.0 and mx <= 30.0 and into and s1.terrain_strikes == 0
@@ -119,10 +130,13 @@ def main() -> int:
           f"{float(np.max(m2)):.1f} m, terrain strikes {s2.terrain_strikes}: "
           f"{'PASS' if ok2 else 'FAIL'}")
     per_run = wall2 / N_RUNS
-    print(f"4. campaign from release on 2 workers: {N_RUNS} runs in {wall2:.1f} s "
-          f"({per_run:.2f} s/run); a 200-run campaign extrapolated linearly: "
-          f"{200 * per_run / 60:.1f} min (target <= 5 min: "
-          f"{'PASS' if 200 * per_run <= 300 else 'FAIL'})")
+    cpu_run = cpu2 / N_RUNS
+    print(f"4. campaign from release on 2 workers: {N_RUNS} runs in {wall2:.1f} s wall "
+          f"({per_run:.2f} s/run), {cpu2:.1f} s CPU in the workers ({cpu_run:.2f} s/run); "
+          f"a 200-run campaign extrapolated linearly: {200 * per_run / 60:.1f} min wall as "
+          f"measured here, {200 * cpu_run / 2 / 60:.1f} min on 2 free cores from the CPU "
+          f"time (target <= 5 min: wall {'PASS' if 200 * per_run <= 300 else 'FAIL'}, "
+          f"CPU {'PASS' if 200 * cpu_run / 2 <= 300 else 'FAIL'})")
     print()
     print(format_table([s1, s2], breakdown=False))
     return 0
