@@ -122,7 +122,13 @@ def flight_figure(result, terrain=None, target_ne=(0.0, 0.0)):
     if n_plans > 8:
         ax.plot([], [], "--", color="0.5", label=f"({n_plans - 8} more plans not listed)")
     ax.plot(h["east_m"], h["north_m"], "k-", lw=1.8, label="flown (6DOF)")
-    ax.plot(h["east_m"][0], h["north_m"][0], "go", label="hand-off")
+    release = getattr(result, "deployment", None) is not None
+    ax.plot(h["east_m"][0], h["north_m"][0], "go",
+            label="canopy open (after release)" if release else "hand-off")
+    if release:
+        hand = next((p for p in result.phases if p.phase == "terminal"), None)
+        if hand is not None:
+            ax.plot(hand.east_m, hand.north_m, "bs", label="hand-off to terminal guidance")
     ax.plot(target_ne[1], target_ne[0], "r*", ms=14, label="target")
     if math.isfinite(result.miss_distance_m):
         ax.plot(result.impact_east_m, result.impact_north_m, "kx", ms=10,
@@ -180,7 +186,7 @@ def flight_figure(result, terrain=None, target_ne=(0.0, 0.0)):
     a4.plot(t, np.hypot(h["wind_true_north_mps"], h["wind_true_east_mps"]), label="true")
     a4.plot(t, np.hypot(h["wind_est_north_mps"], h["wind_est_east_mps"]), label="estimated")
     a4.set_ylabel("wind (m/s)")
-    a4.set_xlabel("time from hand-off (s)")
+    a4.set_xlabel("time from release (s)" if release else "time from hand-off (s)")
     a4.legend(fontsize=7)
     a4.grid(alpha=0.3)
     for rec in result.plans[1:]:
