@@ -25,6 +25,7 @@ from .declare import Setting, settings_of
 from .environment.estimator import ESTIMATOR_KINDS
 from .environment.sensors import BaroConfig, GnssConfig, HeadingConfig, SensorConfig
 from .guidance.plan import PlannerConfig
+from .sim.release import ForecastError, ReleaseSettings
 from .sim.settings import PROFILES, FlareSettings, flat_settings, profile_defaults
 from .vehicle.synthesis import PolarFigures, VehicleFigures
 
@@ -83,6 +84,10 @@ def blocks() -> tuple[Block, ...]:
                      settings_of(VehicleFigures), "dispersions.plant"))
     out.append(Block("vehicle.polar", "foilpath.vehicle.synthesis.PolarFigures",
                      settings_of(PolarFigures), "dispersions.plant"))
+    out.append(Block("release_guidance", "foilpath.sim.release.ReleaseSettings",
+                     settings_of(ReleaseSettings), "dispersions.release_guidance"))
+    out.append(Block("forecast_error", "foilpath.sim.release.ForecastError",
+                     settings_of(ForecastError), "dispersions.forecast_error", fixed=True))
     return tuple(out)
 
 
