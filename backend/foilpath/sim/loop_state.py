@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.mpc import MPCConfig, MPCController
+from ..control.turn_model import TurnModel
 from ..environment.sensors import SensorConfig
 from ..environment.terrain import Heightfield
 from ..environment.wind import SteadyWind
@@ -22,7 +24,8 @@ from .reference import ActivePlan
 from .release import ReleasePoint, ReleaseSettings
 from .settings import FOILPATH_PLANNER, GuidanceSettings
 
-__all__ = ["FlightSetup", "FlightUpdate", "LoopState", "Nav", "low_pass", "lp_gain"]
+__all__ = ["FlightSetup", "FlightUpdate", "LoopState", "Nav", "low_pass", "lp_gain",
+           "make_controller"]
 
 
 def lp_gain(dt: float, tau_s: float) -> float:
@@ -257,3 +260,10 @@ class FlightUpdate:
     history: dict
     done: bool
 
+
+
+def make_controller(fit: VehicleFit, dt: float, g: GuidanceSettings) -> MPCController:
+    """A fresh controller for one run (its own command-hold state); its gains (Eq. 20)
+    are computed once per configuration and shared read-only (``control.mpc.mpc_gains``)."""
+    return MPCController(MPCConfig(turn_model=TurnModel.from_fit(fit), dt_s=dt,
+                                   horizon_s=g.mpc.horizon_s, preturn_s=g.mpc.preturn_s))
