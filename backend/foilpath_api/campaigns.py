@@ -160,6 +160,11 @@ class Campaigns:
         return job
 
     def _reach(self, rid: str, row: dict) -> None:
+        """Run a reach-map job (in its job thread, not the event loop).  Its scenario is
+        built here, in the server process, because the map needs the built setup; that
+        document was built once already in the worker pool under the plan time limit when
+        the job was posted (``Service.check_builds``), and its terrain is a built-in or an
+        upload parsed to NPZ at upload time (also in the pool): no DEM is parsed here."""
         from foilpath.reach import start_reach, write_outputs
 
         from .worker import _setup

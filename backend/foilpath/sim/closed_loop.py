@@ -85,7 +85,7 @@ from .loop_state import (
     make_controller,
 )
 from .reference import ActivePlan, predict_state
-from .release import PHASE_CODES, deployment
+from .release import deployment
 from .release_stages import ReleaseStages
 from .results import (
     CALM_WIND_MPS,
@@ -156,7 +156,6 @@ class Flight(ReleaseStages):
         self.hf_args = fs.terrain.kernel_args
         st0 = fs.state
         self.phases: list[PhaseRecord] = []
-        self.phase_code = PHASE_CODES["terminal"]
         self.guide = self.deploy = None
         t_start = 0.0
         if fs.release is not None:
@@ -171,7 +170,8 @@ class Flight(ReleaseStages):
         x = initial_state(fs.vehicle, st0.north_m, st0.east_m, self.h0, st0.heading_rad,
                           (w0[0], w0[1], 0.0), trimmed=tr)
         # every mutable part of the flight; the plan flown is set once the initial plan is
-        self.s = s = LoopState(t=t_start, k=0, x=x, x_prev=x, active=None)
+        self.s = s = LoopState(t=t_start, k=0, x=x, x_prev=x, active=None,
+                               handoff_altitude_m=self.h0)
         self.mpc = make_controller(fs.fit, self.dt, self.g)
         self.mpc.reset()
         self.events: list[Event] = []
@@ -375,7 +375,7 @@ class Flight(ReleaseStages):
                 s.last_retry = s.t
                 return ReplanReason.CIRCLE_RETRY
             return None
-        d_max = (nav.altitude_m / self.h0) * rp.d_tol_m + rp.d_0_m  # Eq. 14
+        d_max = (nav.altitude_m / s.handoff_altitude_m) * rp.d_tol_m + rp.d_0_m  # Eq. 14
         # the minimum interval runs from the last plan made to be flown, not from the last
         # periodic attempt (attempts that keep the plan, every second, would otherwise
         # hold the Eq. 14 trigger off for good); a tracking-error replan that kept the
@@ -689,7 +689,7 @@ class Flight(ReleaseStages):
                           ("d_err_m", s.d_err),
                           ("desired_yaw_rad", float(s.active(np.array([s.t]))[0])
                            if s.active is not None else self.hold.yaw),
-                          ("phase", self.phase_code)):
+                          ("phase", s.phase)):
             hist[name].append(float(val))
 
     def advance(self, truth: tuple) -> None:

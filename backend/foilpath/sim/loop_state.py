@@ -21,7 +21,7 @@ from ..vehicle import sixdof as sd
 from ..vehicle.parameters import KinematicParams
 from ..vehicle.reference import REFERENCE_FIT, REFERENCE_VEHICLE, SixDofParams, VehicleFit
 from .reference import ActivePlan
-from .release import ReleasePoint, ReleaseSettings
+from .release import PHASE_CODES, ReleasePoint, ReleaseSettings
 from .settings import FOILPATH_PLANNER, GuidanceSettings
 
 __all__ = ["FlightSetup", "FlightUpdate", "LoopState", "Nav", "low_pass", "lp_gain",
@@ -198,6 +198,13 @@ class LoopState:
         The plant's inputs this step (``vehicle.sixdof`` layout).
     cmd : ndarray (2,)
         Brake commands (left, right) before the actuators.
+    handoff_altitude_m : float
+        Altitude of the hand-off to terminal guidance, m: Eq. 14 scales d_max by the
+        height over it.
+    phase : int
+        The flight phase now (``sim.release.PHASE_CODES``: its history channel).
+    wind_slow : list
+        The release guidance's slow wind estimate (``sim.release.WIND_FILTER_S``), m/s.
     end : str or None
         Why the flight ended: "ground contact", "time limit", "error".
     impact : tuple or None
@@ -234,6 +241,9 @@ class LoopState:
     wind_app: list = field(default_factory=lambda: [0.0, 0.0])
     u: np.ndarray = field(default_factory=lambda: np.zeros(sd.N_INPUTS))
     cmd: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    handoff_altitude_m: float = math.nan
+    phase: int = PHASE_CODES["terminal"]
+    wind_slow: list = field(default_factory=lambda: [0.0, 0.0])
     end: str | None = None
     impact: tuple | None = None
 

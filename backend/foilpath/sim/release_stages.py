@@ -34,7 +34,7 @@ class ReleaseStages:
         """The flight enters ``phase``: a PhaseRecord and, in a flight from a release
         point, an event of kind ``phase`` (a hand-off flight's event log is unchanged)."""
         self.phases.append(PhaseRecord(phase, float(t), float(h), float(n), float(e), reason))
-        self.phase_code = PHASE_CODES[phase]
+        self.s.phase = PHASE_CODES[phase]
         if self.fs.release is not None:
             self._event(t, EventKind.PHASE, f"{phase}: {reason}")
 
@@ -77,7 +77,7 @@ class ReleaseStages:
         # (its command held in between), a fifth of the terminal loop's cost per step
         self.mpc_release = make_controller(fs.fit, max(self.dt, RELEASE_MPC_DT_S), self.g)
         self.mpc_release.reset()
-        self.wind_slow = [w0[0], w0[1]]
+        s.wind_slow = [w0[0], w0[1]]
         self.a_slow = lp_gain(self.dt, WIND_FILTER_S)
         phase, why = self.guide.start(st0.north_m, st0.east_m, st0.altitude_m,
                                       (w0[0], w0[1]), t0)
@@ -91,7 +91,7 @@ class ReleaseStages:
         """Terminal guidance takes over at ``t`` from ``state`` with ``plan`` (its initial
         plan, flown at once), as at a scenario's hand-off."""
         s = self.s
-        self.h0 = state.altitude_m  # Eq. 14 scales d_max by the height over the hand-off's
+        s.handoff_altitude_m = state.altitude_m  # Eq. 14 scales d_max by the height over it
         self._commit(t, plan, ReplanReason.INITIAL)
         west = self.est.estimate()
         s.active = self._active(plan, t)
@@ -110,11 +110,11 @@ class ReleaseStages:
         s, gd = self.s, self.guide
         west = self.est.estimate()
         low_pass(s.wind_lp, west, self.a_lp)
-        low_pass(self.wind_slow, west, self.a_slow)
+        low_pass(s.wind_slow, west, self.a_slow)
         w = (s.wind_lp[0], s.wind_lp[1])
         if gd.check_due(s.t):
             why = gd.update_mode(s.t, nav.north_m, nav.east_m, nav.altitude_m,
-                                 (self.wind_slow[0], self.wind_slow[1]))
+                                 (s.wind_slow[0], s.wind_slow[1]))
             if why is not None:
                 self._phase(s.t, "homing", why, nav.north_m, nav.east_m, nav.altitude_m)
             why = gd.update_phase(nav.north_m, nav.east_m, nav.altitude_m, w)
