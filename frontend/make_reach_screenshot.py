@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from make_screenshots import _dismiss_notifications, _wait, viewer_page
+from make_screenshots import _wait, shoot, viewer_page
 
 
 def main() -> int:
@@ -31,9 +31,7 @@ def main() -> int:
         _wait(lambda: s.completed["reach"] == 1, 900, "the reach map")
         print(f"reach map {s.reach_tab.reach_job.id}: {s.reach_tab.reach_job.status}, "
               f"{time.monotonic() - t0:.1f} s in the viewer")
-        page.wait_for_timeout(2500)
-        _dismiss_notifications(page)
-        page.screenshot(path=str(out / "viewer-reach.png"))
+        shoot(page, out / "viewer-reach.png", 2500)
     print(f"wrote {out}/viewer-reach.png")
     return 0
 

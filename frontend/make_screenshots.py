@@ -52,6 +52,13 @@ def _dismiss_notifications(page) -> None:
     page.wait_for_timeout(400)
 
 
+def shoot(page, path: Path, settle_ms: int = 1500) -> None:
+    """Let the scene settle ``settle_ms``, hide the notices, write the PNG at ``path``."""
+    page.wait_for_timeout(settle_ms)
+    _dismiss_notifications(page)
+    page.screenshot(path=str(path))
+
+
 @contextlib.contextmanager
 def viewer_page(sample: str = "waimea-canyon-drop"):
     """A service process, a viewer with ``sample`` loaded and a headless chromium page on
@@ -102,16 +109,12 @@ def main() -> int:
         page.get_by_role("tab", name="Plan & Fly", exact=True).first.click()
         page.get_by_role("button", name="Plan", exact=True).click()
         _wait(lambda: s.completed["plan"] == 1, 60, "the plan")
-        page.wait_for_timeout(1500)
-        _dismiss_notifications(page)
-        page.screenshot(path=str(out / "viewer-plan.png"))
+        shoot(page, out / "viewer-plan.png", 1500)
 
         page.get_by_role("button", name="Fly", exact=True).click()
         _wait(lambda: s.completed["fly"] == 1, 180, "the flight")
         s.fly.time_slider.value = round(0.55 * s.flight.duration_s, 1)
-        page.wait_for_timeout(1500)
-        _dismiss_notifications(page)
-        page.screenshot(path=str(out / "viewer-flight.png"))
+        shoot(page, out / "viewer-flight.png", 1500)
 
         page.get_by_role("tab", name="Campaign", exact=True).first.click()
         runs = page.get_by_label("Runs", exact=True)
@@ -133,9 +136,7 @@ def main() -> int:
         # the Layers panel hides it and its replans, as an operator would.
         for name in ("flight", "replans"):
             s.layers.boxes[name].value = False
-        page.wait_for_timeout(2000)
-        _dismiss_notifications(page)
-        page.screenshot(path=str(out / "viewer-campaign.png"))
+        shoot(page, out / "viewer-campaign.png", 2000)
     print(f"wrote {out}/viewer-plan.png, viewer-flight.png, viewer-campaign.png")
     return 0
 

@@ -126,6 +126,13 @@ class DiscRegion(_Model):
 Region = Annotated[SquareRegion | RectangleRegion | DiscRegion, Field(discriminator="shape")]
 
 
+def _altitude_range(cls, v):
+    """A dispersed start altitude lies in (0, 20000] m."""
+    if v is not None and not (0.0 < v.min and v.max <= 20_000.0):
+        raise ValueError("altitudes must be in (0, 20000] m")
+    return v
+
+
 class HandoffDispersion(_Model):
     """Hand-off state: position in a region about the target, altitude, heading.
 
@@ -146,12 +153,7 @@ class HandoffDispersion(_Model):
     min_terrain_clearance_m: float | None = Field(None, ge=0.0, le=5000.0)
     max_tries: int = Field(1000, ge=1, le=1_000_000)
 
-    @field_validator("altitude_m")
-    @classmethod
-    def _altitude(cls, v):
-        if v is not None and not (0.0 < v.min and v.max <= 20_000.0):
-            raise ValueError("altitudes must be in (0, 20000] m")
-        return v
+    _altitude = field_validator("altitude_m")(classmethod(_altitude_range))
 
 
 class ReleaseDispersion(_Model):
@@ -163,12 +165,7 @@ class ReleaseDispersion(_Model):
     altitude_m: Uniform | None = None
     heading_spread_deg: float | None = Field(None, ge=0.0, le=180.0)
 
-    @field_validator("altitude_m")
-    @classmethod
-    def _altitude(cls, v):
-        if v is not None and not (0.0 < v.min and v.max <= 20_000.0):
-            raise ValueError("altitudes must be in (0, 20000] m")
-        return v
+    _altitude = field_validator("altitude_m")(classmethod(_altitude_range))
 
 
 class WindDispersion(_Model):
