@@ -36,7 +36,7 @@ def test_03_small_campaign():
 
 
 @pytest.mark.slow
-def test_04_payload_mass_campaign():
-    s = _load("04_payload_mass_campaign").main(runs=3)
+def test_05_payload_mass_campaign():
+    s = _load("05_payload_mass_campaign").main(runs=3)
     assert s.ok_runs == 3
     assert 0.0 < s.cep50_m <= s.cep90_m

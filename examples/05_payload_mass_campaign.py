@@ -4,7 +4,7 @@
 drawn per run from 600 to 1000 kg; the planner and the MPC keep the parameters identified
 once from the nominal figures (docs/vehicle.md §6.5).
 
-Run: ``.venv/bin/python examples/04_payload_mass_campaign.py``
+Run: ``.venv/bin/python examples/05_payload_mass_campaign.py``
 """
 
 from pathlib import Path
