@@ -17,8 +17,9 @@ def test_plan_route_is_the_flights_first_plan(client, name):
     assert s.status_code == 201, s.text
     first = s.json()["plans"][0]
     assert first["reason"] == "initial"
-    if p.get("timed_out") or first["plan"].get("timed_out"):
-        pytest.skip("a wall-clock guard fired on this busy machine (the result says so)")
+    # evaluation caps end the planner here, not its wall-clock guard (3 s; a plan takes
+    # 1-100 ms): with the guard fired the two would be different plans by design
+    assert not (p.get("timed_out") or first["plan"].get("timed_out"))
     for k in ("kind", "n_curves", "control_points", "final_approach_point", "path"):
         assert p[k] == first["plan"][k], k
     assert "raw_plan" not in p
