@@ -9,7 +9,7 @@
    waiting for a core).
 2. **A flight of any preset** (target ≤ 2× the reference's wall time for the same flight
    time): each preset's embedded sample (``paper-nominal``, ``paper-nominal-uav-2.2kg``,
-   ``paper-nominal-heavy-1555kg``, ``paper-nominal-uav``, ``paper-nominal-cargo``) is
+   ``paper-nominal-heavy-1555kg``) is
    flown closed loop after one warm-up flight, at least 3 times and until 3 s of CPU
    are spent; the median CPU (and wall) time per simulated second and its ratio to
    the reference's are printed, the verdict on CPU time.
@@ -46,8 +46,7 @@ FLIGHT_RATIO_TARGET = 2.0
 REPEATS = 3
 FLIGHT_MIN_CPU_S = 3.0
 SAMPLES = {"reference": "paper-nominal", "uav-2.2kg": "paper-nominal-uav-2.2kg",
-           "heavy-1555kg": "paper-nominal-heavy-1555kg", "uav-10kg": "paper-nominal-uav",
-           "cargo-900kg": "paper-nominal-cargo"}
+           "heavy-1555kg": "paper-nominal-heavy-1555kg"}
 """The embedded sample flown for each preset."""
 
 

@@ -1,6 +1,7 @@
 """A campaign that disperses the payload weight of a cargo system (issue 31).
 
-``cargo-payload.campaign.json`` flies the ``cargo-900kg`` preset with the all-up mass
+``cargo-payload.campaign.json`` flies the sample ``paper-nominal-cargo``'s vehicle (a
+JPADS 2K-class system given by its figures) with the all-up mass
 drawn per run from 600 to 1000 kg; the planner and the MPC keep the parameters identified
 once from the nominal figures (docs/vehicle.md §6.5).
 

@@ -374,8 +374,9 @@ class VehicleOut(BaseModel):
         description="small (the reference parafoil), uav (UAV-class foils) or cargo")
     source: str = Field(description="where the figures come from (docs/vehicle.md §6.3)")
     figures_status: Literal["sourced", "estimated"] = Field(
-        description="sourced: from the cited source; estimated: a class preset no source "
-        "gives")
+        description="sourced: from the cited source (every preset is); estimated: no "
+        "preset since the class presets with estimated figures were retired (uav-10kg, "
+        "cargo-900kg: read as their figures), kept for clients that read it")
     figures: VehicleFiguresOut
     derived: VehicleDerived
 

@@ -307,7 +307,7 @@ def test_vehicles_lists_every_preset_with_its_figures(client, nominal):
     """Issue 31 item 4: ``GET /v1/vehicles`` lists the presets (figures, class, source),
     each one's figures a scenario's ``vehicle`` object that means that preset."""
     from foilpath.scenario import Scenario
-    from foilpath.vehicle.presets import ESTIMATED, PRESETS, SOURCES
+    from foilpath.vehicle.presets import PRESETS, RETIRED, SOURCES
 
     r = client.get("/v1/vehicles")
     assert r.status_code == 200, r.text
@@ -331,7 +331,7 @@ def test_vehicles_lists_every_preset_with_its_figures(client, nominal):
         assert d["wing_loading_kgm2"] == pytest.approx(f["mass_kg"] / f["canopy_area_m2"])
         assert d["glide_ratio"] == pytest.approx(pol["airspeed_mps"] / pol["sink_rate_mps"])
         assert v["source"] == SOURCES[name] and v["label"] == fig.name
-        assert v["figures_status"] == ("estimated" if name in ESTIMATED else "sourced")
+        assert v["figures_status"] == "sourced"  # every preset cites its source
         assert v["vehicle_class"] in ("small", "uav", "cargo")
         # the listed figures are a scenario's vehicle object: the same vehicle
         sc = Scenario.model_validate({**nominal, "vehicle": f})
@@ -342,8 +342,7 @@ def test_vehicles_lists_every_preset_with_its_figures(client, nominal):
         assert Scenario.model_validate({**nominal, "vehicle": name}).vehicle == name
     classes = {v["vehicle_class"] for v in doc["vehicles"]}
     assert {"uav", "cargo"} <= classes
-    assert got["uav-10kg"]["figures_status"] == "estimated"
-    assert got["uav-2.2kg"]["figures_status"] == "sourced"
+    assert not set(RETIRED) & set(got)  # the estimated class presets are retired
     sch = client.get("/openapi.json").json()
     assert "VehicleList" in sch["components"]["schemas"]
     op = sch["paths"]["/v1/vehicles"]["get"]

@@ -10,16 +10,21 @@ from pathlib import Path
 
 import pytest
 
-from foilpath.vehicle.presets import PRESETS, SOURCES
+from foilpath.vehicle.presets import PRESETS, RETIRED, SOURCES
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import vehicle_sources as vs  # noqa: E402
 
 
 def test_every_preset_names_its_source():
+    """Issue 31: each preset takes its figures from a public source; the two class
+    presets whose figures were estimated are retired (read as figures, never listed)."""
     assert set(SOURCES) == set(PRESETS)
-    for name in ("uav-10kg", "cargo-900kg"):
-        assert "estimated" in SOURCES[name]
+    for name, source in SOURCES.items():
+        assert "estimated" not in source, name
+    assert set(RETIRED) == {"uav-10kg", "cargo-900kg"} and not set(RETIRED) & set(PRESETS)
+    for fig in RETIRED.values():
+        assert "estimated" in fig.name
 
 
 def test_heavy_preset_is_what_the_published_model_flies():

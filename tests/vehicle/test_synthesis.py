@@ -13,7 +13,7 @@ import pytest
 
 from foilpath.vehicle import catalog
 from foilpath.vehicle import sixdof as sd
-from foilpath.vehicle.presets import PRESETS
+from foilpath.vehicle.presets import PRESETS, RETIRED
 from foilpath.vehicle.reference import REFERENCE_FIT, REFERENCE_VEHICLE, params_array, trim
 from foilpath.vehicle.synthesis import (
     DEFAULT_SINK_RATIO,
@@ -26,13 +26,14 @@ from foilpath.vehicle.synthesis import (
     with_mass,
 )
 
-SYNTHESISED = [n for n in PRESETS if n != "reference"]
+FIGURES = {**PRESETS, **RETIRED}  # the retired names' figures fly in two samples
+SYNTHESISED = [n for n in FIGURES if n != "reference"]
 TOL = 2e-3  # synthesise()'s stated tolerance on every matched figure
 
 
 @pytest.fixture(scope="module", params=SYNTHESISED)
 def preset(request):
-    fig = PRESETS[request.param]
+    fig = FIGURES[request.param]
     p = synthesise(fig)
     return fig, p, measure(p)
 
@@ -113,7 +114,7 @@ def test_identified_kinematics_agree_with_the_figures(preset):
 def test_a_heavier_payload_flies_faster_by_the_root_of_the_mass():
     """with_mass: same canopy, 21 % more weight → trim speeds × 1.1, same glide angle
     (the trim α is set by moments that all scale with q and m g)."""
-    p = catalog.vehicle_of("uav-10kg")
+    p = catalog.vehicle_of("uav-2.2kg")
     a, b = trim(p), trim(with_mass(p, 1.21 * p.mass_kg))
     assert b.horizontal_speed_mps == pytest.approx(1.1 * a.horizontal_speed_mps, rel=1e-6)
     assert b.sink_rate_mps == pytest.approx(1.1 * a.sink_rate_mps, rel=1e-6)
@@ -152,7 +153,7 @@ def test_lift_coefficient_guard(mass_kg, area_m2, airspeed, c_l):
     with pytest.raises(ValueError, match="mass_kg, canopy_area_m2, polar.airspeed_mps: a "
                                          "trim lift coefficient"):
         VehicleFigures(pol, mass_kg=mass_kg, canopy_area_m2=area_m2)
-    for name, fig in PRESETS.items():  # every preset inside the guard
+    for name, fig in FIGURES.items():  # every preset inside the guard
         assert 0.1 <= fig.lift_coefficient <= 1.6, name
 
 

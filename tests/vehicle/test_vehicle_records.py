@@ -44,16 +44,16 @@ def nominal() -> dict:
 
 def test_the_record_is_the_scenarios_vehicle(nominal):
     assert vehicle_record(parse_scenario(_short(nominal))) == "reference"
-    assert vehicle_record(parse_scenario(_short(nominal, "cargo-900kg"))) == "cargo-900kg"
+    assert vehicle_record(parse_scenario(_short(nominal, "heavy-1555kg"))) == "heavy-1555kg"
     rec = vehicle_record(parse_scenario(_short(nominal, REF_FIGURES)))
     assert rec == REF_FIGURES  # as given (no defaults filled in, nothing dropped)
     flown = {**REF_FIGURES, "flown": {"mass_kg": 2.6}}
     assert vehicle_record(parse_scenario(_short(nominal, flown)))["flown"] == {"mass_kg": 2.6}
-    assert record_text("uav-10kg") == "uav-10kg" and record_text(None) is None
+    assert record_text("uav-2.2kg") == "uav-2.2kg" and record_text(None) is None
     assert record_text(REF_FIGURES).startswith("ref-by-figures (figures {")
 
 
-@pytest.mark.parametrize("vehicle", ["uav-10kg", REF_FIGURES, None])
+@pytest.mark.parametrize("vehicle", ["uav-2.2kg", REF_FIGURES, None])
 def test_a_flight_and_its_exports_carry_the_vehicle(nominal, vehicle):
     res = simulate(build(parse_scenario(_short(nominal, vehicle))).flight)
     doc = res.to_json()

@@ -19,7 +19,7 @@ from foilpath.scenario import (
 )
 from foilpath.sim.closed_loop import simulate
 from foilpath.vehicle import catalog
-from foilpath.vehicle.presets import PRESETS
+from foilpath.vehicle.presets import PRESETS, RETIRED
 from foilpath.vehicle.reference import REFERENCE_FIT, REFERENCE_VEHICLE
 
 V1 = {"schema_version": 1, "name": "v1",
@@ -27,6 +27,9 @@ V1 = {"schema_version": 1, "name": "v1",
       "wind": {"speed_mps": 3.048, "from_deg": 180.0}}
 UAV_FIGURES = {"polar": {"airspeed_mps": 9.0, "sink_rate_mps": 3.2, "max_yaw_rate_rad_s": 0.6},
                "mass_kg": 10.0, "canopy_area_m2": 3.0, "span_m": 2.6, "line_length_m": 1.8}
+"""The retired ``uav-10kg`` preset's figures (estimated), a ~10 kg UAV-class foil."""
+CARGO_FIGURES = RETIRED["cargo-900kg"].to_json()
+UAV = RETIRED["uav-10kg"]  # the same figures as a VehicleFigures (catalog.vehicle_of)
 
 
 def _errs(doc) -> dict:
@@ -84,28 +87,50 @@ def test_figures_are_validated_with_field_paths():
 
 
 def test_the_time_limit_uses_the_vehicles_sink_rate():
-    """600 m at the cargo preset's 4.6 m/s needs 130 s; at the UAV figures' 3.2 m/s 188 s."""
+    """600 m at the cargo figures' 4.6 m/s needs 130 s; at the UAV figures' 3.2 m/s 188 s."""
     doc = dict(V1, handoff={**V1["handoff"], "altitude_m": 600.0},
                simulation={"max_time_s": 150.0})
-    parse_scenario(dict(doc, vehicle="cargo-900kg"))
+    parse_scenario(dict(doc, vehicle=CARGO_FIGURES))
     assert "3.20 m/s" in _errs(dict(doc, vehicle=UAV_FIGURES))["simulation.max_time_s"]
 
 
 # --- the plant, its fit, the cache ----------------------------------------------------
 def test_figures_and_preset_fly_the_same_synthesised_plant():
     """The figures written out equal to a preset's give that preset's plant and fit."""
-    a = build(parse_scenario(dict(V1, vehicle="uav-10kg")))
-    b = build(parse_scenario(dict(V1, vehicle={**UAV_FIGURES, "name": PRESETS["uav-10kg"].name})))
+    fig = PRESETS["uav-2.2kg"]
+    a = build(parse_scenario(dict(V1, vehicle="uav-2.2kg")))
+    b = build(parse_scenario(dict(V1, vehicle={**fig.to_json(), "name": fig.name})))
     assert a.flight.vehicle == b.flight.vehicle and a.flight.fit == b.flight.fit
-    assert a.flight.vehicle.mass_kg == 10.0 and a.flight.vehicle.area_m2 == 3.0
+    assert a.flight.vehicle.mass_kg == 2.2 and a.flight.vehicle.area_m2 == 1.5
     assert a.flight.fit == catalog.fit_of(a.flight.vehicle)
     assert a.kinematics == a.flight.kinematics == a.flight.fit.kinematic
     # planner.kinematics still overrides what the planner believes, about the identified
-    c = build(parse_scenario(dict(V1, vehicle="uav-10kg",
+    c = build(parse_scenario(dict(V1, vehicle="uav-2.2kg",
                                   planner={"kinematics": {"v_ss_mps": 8.0}})))
     assert c.kinematics.v_ss_mps == 8.0
     assert c.kinematics.v_z_mps == a.kinematics.v_z_mps
     assert c.flight.vehicle == a.flight.vehicle
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_a_retired_preset_name_is_read_as_its_figures_with_a_note(version):
+    """``uav-10kg`` and ``cargo-900kg`` were presets with estimated figures; a file naming
+    one still reads, as that name's figures object (the same plant and fit), with a
+    deprecation note, and the name is no longer offered as a preset."""
+    for name in RETIRED:
+        assert name not in PRESETS
+        sc = parse_scenario(dict(V1, schema_version=version, vehicle=name))
+        assert sc.vehicle.figures() == RETIRED[name]
+        assert len(sc.notes) == 1 and sc.notes[0].startswith("deprecated:")
+        assert repr(name) in sc.notes[0] and "retired" in sc.notes[0]
+        again = parse_scenario(sc.to_json())  # the migrated file re-reads as itself
+        assert again.to_json() == sc.to_json() and not again.notes
+    a = build(parse_scenario(dict(V1, schema_version=version, vehicle="uav-10kg")))
+    assert a.flight.vehicle == catalog.vehicle_of(UAV)
+    assert a.flight.fit == catalog.fit_of(a.flight.vehicle)
+    # an unknown name's error offers the presets, not the retired names
+    msg = _errs(dict(V1, vehicle="snowflake"))["vehicle"]
+    assert "uav-2.2kg" in msg and "uav-10kg" not in msg and "cargo-900kg" not in msg
 
 
 def test_a_flown_mass_changes_the_plant_not_the_guidance():
@@ -127,13 +152,13 @@ def test_the_identification_is_cached_on_disk(tmp_path, monkeypatch):
     calls = []
     real = ident.identify
     monkeypatch.setattr(ident, "identify", lambda *a, **k: calls.append(1) or real(*a, **k))
-    p = catalog.vehicle_of("uav-10kg")
+    p = catalog.vehicle_of(UAV)
     fit = catalog.fit_of(p)
     assert len(calls) == 1 and catalog.fit_of(p) is fit and len(calls) == 1
     assert sorted(q.name.split("-")[0] for q in tmp_path.glob("*.json")) == ["fit", "synthesis"]
     catalog.fit_of.cache_clear()
     catalog._synthesised.cache_clear()
-    assert catalog.vehicle_of("uav-10kg") == p
+    assert catalog.vehicle_of(UAV) == p
     assert catalog.fit_of(p) == fit and len(calls) == 1
     # an unreadable cache file is recomputed, not an error
     for q in tmp_path.glob("fit-*.json"):
@@ -145,7 +170,7 @@ def test_the_identification_is_cached_on_disk(tmp_path, monkeypatch):
 
 
 # --- campaigns --------------------------------------------------------------------------
-def _campaign(plant, vehicle="uav-10kg", **kw):
+def _campaign(plant, vehicle=UAV_FIGURES, **kw):
     base = dict(V1, schema_version=2, vehicle=vehicle)
     disp = {"wind": {"speed_mps": {"min": 0.0, "max": 4.0}}}
     if plant is not None:
@@ -170,7 +195,7 @@ def test_a_campaign_disperses_the_mass_and_identifies_once(tmp_path, monkeypatch
         setup = build(sc)
         masses.append(setup.flight.vehicle.mass_kg)
         fits.add(id(setup.flight.fit))
-        assert setup.kinematics == catalog.fit_of(catalog.vehicle_of("uav-10kg")).kinematic
+        assert setup.kinematics == catalog.fit_of(catalog.vehicle_of(UAV)).kinematic
     assert all(8.0 <= m <= 14.0 for m in masses) and len(set(masses)) == 4
     assert len(fits) == 1 and len(calls) <= 1
     catalog.fit_of.cache_clear()
@@ -185,7 +210,7 @@ def test_plant_dispersion_is_declared_and_bounded():
     assert "dispersions.plant.canopy_area_m2" in dict(ei.value.errors)
     # a lighter flown vehicle sinks slower: the time limit is checked at the lightest
     with pytest.raises(CampaignError) as ei:
-        parse_campaign({"base": dict(V1, schema_version=2, vehicle="cargo-900kg",
+        parse_campaign({"base": dict(V1, schema_version=2, vehicle=CARGO_FIGURES,
                                      simulation={"max_time_s": 36.0}),
                         "dispersions": {"plant": {"mass_kg": {"min": 500.0, "max": 900.0}}}})
     assert "base.simulation.max_time_s" in dict(ei.value.errors)
@@ -204,17 +229,20 @@ def test_a_reference_campaign_dispersing_mass_needs_no_identification(monkeypatc
 
 # --- flights ----------------------------------------------------------------------------
 @pytest.mark.parametrize("name, vehicle, miss_m", [
-    ("paper-nominal-uav", "uav-10kg", 3.0),
-    ("paper-nominal-cargo", "cargo-900kg", 3.0),
+    ("paper-nominal-uav", RETIRED["uav-10kg"], 3.0),
+    ("paper-nominal-cargo", RETIRED["cargo-900kg"], 3.0),
     ("paper-nominal-uav-2.2kg", "uav-2.2kg", 3.0),
     ("paper-nominal-heavy-1555kg", "heavy-1555kg", 3.0),
 ])
 def test_each_preset_lands_on_the_target(name, vehicle, miss_m):
-    """The embedded sample of each preset, flown closed loop on its synthesised plant
-    with its identified kinematics, lands near the target (measured: 0.55 m, 0.56 m,
-    0.59 m and 0.02 m)."""
+    """The embedded sample of each preset (and the two samples that give a vehicle by its
+    figures), flown closed loop on its synthesised plant with its identified kinematics,
+    lands near the target (measured: 0.55 m, 0.56 m, 0.59 m and 0.02 m)."""
     sc = load_scenario(name)
-    assert sc.vehicle == vehicle
+    if isinstance(vehicle, str):
+        assert sc.vehicle == vehicle
+    else:
+        assert sc.vehicle.figures().to_json() == vehicle.to_json() and not sc.notes
     setup = build(sc)
     assert setup.flight.vehicle == catalog.vehicle_of(vehicle)
     assert setup.flight.kinematics == catalog.fit_of(setup.flight.vehicle).kinematic
@@ -235,7 +263,7 @@ def test_a_campaign_disperses_the_polar_by_re_synthesising_the_canopy():
     assert 8.5 <= drawn <= 9.5 and sc.vehicle.flown.mass_kg is None
     setup = build(sc)
     assert trim(setup.flight.vehicle).horizontal_speed_mps == pytest.approx(drawn, rel=2e-3)
-    assert setup.flight.fit is catalog.fit_of(catalog.vehicle_of("uav-10kg"))
+    assert setup.flight.fit == catalog.fit_of(catalog.vehicle_of(UAV))
 
 
 def test_cli_identifies_any_vehicle(tmp_path, capsys):

@@ -51,9 +51,9 @@ def test_the_presets_and_their_figures_are_the_services(listing):
         assert f"max yaw rate {fig.polar.max_yaw_rate_rad_s:.3f} rad/s" in text
         assert f"wing loading {fig.mass_kg / fig.canopy_area_m2:.2f} kg/m²" in text
         assert f"mass {fig.mass_kg:g} kg" in text
-    assert "estimated" in c.describe("uav-10kg") and "sourced" in c.describe("uav-2.2kg")
+        assert "figures sourced" in text  # every preset cites its source (GET /v1/vehicles)
     assert c.describe(None) == c.describe("reference")
-    assert CUSTOM not in c.options and c.with_file("uav-10kg").file_figures is None
+    assert CUSTOM not in c.options and c.with_file("heavy-1555kg").file_figures is None
     # version 1's planner kinematics are not a vehicle flown
     assert c.with_file({"v_ss_mps": 7.0}).file_figures is None
 
@@ -69,10 +69,10 @@ def test_a_files_vehicle_round_trips_and_is_what_the_service_flies(listing, nomi
     assert c.options[-1] == CUSTOM and c.label_of(d.vehicle) == CUSTOM
     assert "my-foil" in c.describe(d.vehicle) and "L/D 2.86" in c.describe(d.vehicle)
     # a preset, then back to the file's figures
-    d2 = d.with_changes(vehicle=c.vehicle_of("uav-10kg", d.vehicle))
+    d2 = d.with_changes(vehicle=c.vehicle_of("uav-2.2kg", d.vehicle))
     out = d2.to_scenario()
-    assert out["vehicle"] == "uav-10kg" and out["schema_version"] == 2
-    assert Scenario.model_validate(out).vehicle == "uav-10kg"
+    assert out["vehicle"] == "uav-2.2kg" and out["schema_version"] == 2
+    assert Scenario.model_validate(out).vehicle == "uav-2.2kg"
     assert c.vehicle_of(CUSTOM, d2.vehicle) == FIGURES
     # a file without a vehicle stays without one (reference), byte for byte
     plain = DropSettings.from_scenario(nominal)
@@ -89,10 +89,10 @@ def test_a_version_1_file_keeps_its_planner_kinematics_when_a_vehicle_is_chosen(
     old = {"v_ss_mps": 7.2}
     d = DropSettings.from_scenario({**nominal, "schema_version": 1, "vehicle": old})
     assert d.vehicle is None and d.to_scenario()["vehicle"] == old  # kept as it was
-    out = d.with_changes(vehicle="uav-10kg").to_scenario()
-    assert out["vehicle"] == "uav-10kg" and out["planner"]["kinematics"] == old
+    out = d.with_changes(vehicle="uav-2.2kg").to_scenario()
+    assert out["vehicle"] == "uav-2.2kg" and out["planner"]["kinematics"] == old
     sc = Scenario.model_validate(out)
-    assert sc.vehicle == "uav-10kg" and sc.planner.kinematics.v_ss_mps == 7.2
+    assert sc.vehicle == "uav-2.2kg" and sc.planner.kinematics.v_ss_mps == 7.2
 
 
 class _Layers:

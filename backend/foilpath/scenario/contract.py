@@ -47,7 +47,7 @@ from ..sim.release import ForecastError, ReleasePoint, ReleaseSettings
 from ..sim.settings import flat_settings
 from ..units import FT
 from ..vehicle.parameters import KinematicParams
-from ..vehicle.presets import PRESETS
+from ..vehicle.presets import PRESETS, RETIRED
 from ..vehicle.reference import REFERENCE_FIT
 from ..vehicle.synthesis import PolarFigures, VehicleFigures
 
@@ -581,8 +581,11 @@ def migrate_scenario_document(data: Any) -> tuple[Any, list[str]]:
     spelling): the top-level ``vehicle: {v_ss_mps, v_z_mps, k_yr_m_per_rad,
     yaw_rate_max_rad_s, turn_polar}`` was the planner's kinematic model; it becomes
     ``planner.kinematics`` (and ``vehicle`` the reference vehicle), with a deprecation
-    note.  Nothing else differs between the versions.  Anything that is not a dict, or
-    has a version this cannot read, is returned unchanged (the validation reports it).
+    note.  Nothing else differs between the versions.  In either version a retired
+    preset name (``uav-10kg``, ``cargo-900kg``: :data:`foilpath.vehicle.presets.RETIRED`)
+    becomes that name's figures object, with a deprecation note.  Anything that is not a
+    dict, or has a version this cannot read, is returned unchanged (the validation
+    reports it).
 
     Raises
     ------
@@ -592,6 +595,25 @@ def migrate_scenario_document(data: Any) -> tuple[Any, list[str]]:
     """
     if not isinstance(data, dict):
         return data, []
+    data, retired = _retired_preset(data)
+    out, notes = _migrate_version(data)
+    return out, notes + retired
+
+
+def _retired_preset(data: dict) -> tuple[dict, list[str]]:
+    """A scenario naming a retired preset (:data:`foilpath.vehicle.presets.RETIRED`, the
+    presets whose figures were estimated) with that name's figures object instead."""
+    v = data.get("vehicle")
+    if not isinstance(v, str) or v not in RETIRED:
+        return data, []
+    fig = RETIRED[v]
+    return {**data, "vehicle": {**fig.to_json(), "name": fig.name}}, [
+        f"deprecated: vehicle preset {v!r} is retired (its figures were estimated, no "
+        "public source gives them); read as its figures object, which flies the same; "
+        "write the figures or a sourced preset (GET /v1/vehicles)"]
+
+
+def _migrate_version(data: dict) -> tuple[Any, list[str]]:
     version = data.get("schema_version")
     v = data.get("vehicle")
     old = isinstance(v, dict) and set(v) <= OLD_VEHICLE_KEYS

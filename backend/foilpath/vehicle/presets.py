@@ -22,11 +22,14 @@ obtained and its status):
   span, canopy height; its glide and its turn with one flap fully down are what its
   equations fly (``benchmarks/vehicle_sources.py``: L/D 1.47, the model's, not the ≈ 3
   of fielded guided cargo foils).
-* ``uav-10kg`` and ``cargo-900kg`` — *class presets with estimated figures* (no source
-  gives them; the cargo preset's all-up mass is nominal for the JPADS 2K class). Kept
-  because scenarios, examples and campaigns name them.
+Every preset's figures come from a cited public source; every sourced figure is a
+published *model's*, not a flight-tested canopy's.
 
-Every sourced figure is a published *model's*, not a flight-tested canopy's.
+:data:`RETIRED` holds two names that were presets with *estimated* figures (no source
+gave them), ``uav-10kg`` and ``cargo-900kg``.  They are presets no longer; a scenario
+that names one is read as that name's figures object, with a deprecation note
+(:func:`foilpath.scenario.contract.migrate_scenario_document`), so its flights are the
+same bit for bit.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import json
 
 from .synthesis import REFERENCE_FIGURES, PolarFigures, VehicleFigures
 
-__all__ = ["CLASSES", "ESTIMATED", "PRESETS", "SOURCES", "preset", "preset_names",
+__all__ = ["CLASSES", "PRESETS", "RETIRED", "SOURCES", "preset", "preset_names",
            "record_text"]
 
 PRESETS: dict[str, VehicleFigures] = {
@@ -58,20 +61,26 @@ PRESETS: dict[str, VehicleFigures] = {
         polar=PolarFigures(airspeed_mps=16.34, sink_rate_mps=11.08, max_yaw_rate_rad_s=0.1185),
         mass_kg=1555.0, canopy_area_m2=100.0, span_m=14.3, line_length_m=12.0,
         name="heavy-1555kg (AST 2024 heavy-parafoil model, synthesised)"),
+}
+"""Preset figures by name."""
+
+RETIRED: dict[str, VehicleFigures] = {
     # ~10 kg UAV-class foil: every figure ESTIMATED (no 10 kg system's figures found),
     # docs/vehicle.md §6.3.
     "uav-10kg": VehicleFigures(
         polar=PolarFigures(airspeed_mps=9.0, sink_rate_mps=3.2, max_yaw_rate_rad_s=0.6),
         mass_kg=10.0, canopy_area_m2=3.0, span_m=2.6, line_length_m=1.8,
-        name="uav-10kg (class preset, synthesised)"),
+        name="uav-10kg figures (a ~10 kg UAV-class foil, every figure estimated; synthesised)"),
     # JPADS 2K-class cargo system (2,000 lb class): all-up mass nominal for the class;
     # canopy area, span, lines, speeds and turn ESTIMATED (no data sheet found), §6.3.
     "cargo-900kg": VehicleFigures(
         polar=PolarFigures(airspeed_mps=16.0, sink_rate_mps=4.6, max_yaw_rate_rad_s=0.3),
         mass_kg=900.0, canopy_area_m2=84.0, span_m=15.0, line_length_m=9.0,
-        name="cargo-900kg (JPADS 2K-class preset, synthesised)"),
+        name="cargo-900kg figures (JPADS 2K class: mass nominal, the rest estimated; "
+             "synthesised)"),
 }
-"""Preset figures by name."""
+"""Former preset names whose figures were estimated (no public source): read as these
+figures with a deprecation note, never listed as presets (docs/vehicle.md §6.3)."""
 
 SOURCES: dict[str, str] = {
     "reference": "Fowler & Rogers (2014), Sec. II.B and Table 1 (polar); geometry and "
@@ -83,9 +92,6 @@ SOURCES: dict[str, str] = {
                     "parafoil model; Ceaser626/Parafoil_sim src/six_dof_parafoil.cpp "
                     "(commit 7757502): mass, area, span, canopy height; glide and "
                     "one-flap-down turn flown from its equations",
-    "uav-10kg": "estimated (class preset; no source found), docs/vehicle.md §6.3",
-    "cargo-900kg": "mass nominal for the JPADS 2K class, other figures estimated (class "
-                   "preset), docs/vehicle.md §6.3",
 }
 """Where each preset's figures come from (one line; docs/vehicle.md §6.3 has the table)."""
 
@@ -94,16 +100,10 @@ CLASSES: dict[str, str] = {
     "reference": "small",
     "uav-2.2kg": "uav",
     "heavy-1555kg": "cargo",
-    "uav-10kg": "uav",
-    "cargo-900kg": "cargo",
 }
 """Each preset's class (issue 31): ``"small"`` the reference parafoil (2.4 kg),
 ``"uav"`` UAV-class foils (kilograms to about 10 kg), ``"cargo"`` cargo systems (hundreds
 of kg to tonnes)."""
-
-ESTIMATED: frozenset[str] = frozenset({"uav-10kg", "cargo-900kg"})
-"""The class presets whose figures are estimated (no source gives them; docs/vehicle.md
-§6.3); every other preset's figures are sourced (:data:`SOURCES`)."""
 
 
 def preset_names() -> tuple[str, ...]:

@@ -16,7 +16,7 @@ from foilpath.guidance.plan import PLAN_KINDS
 from foilpath.scenario import EstimatorSpec, GustSpec, reference_kinematics
 from foilpath.sim.results import FALLBACK_KINDS
 from foilpath.sim.settings import PROFILES
-from foilpath.vehicle.presets import CLASSES, ESTIMATED, PRESETS, SOURCES
+from foilpath.vehicle.presets import CLASSES, PRESETS, SOURCES
 
 from .. import docs_models as dm
 from ..models import json_schemas
@@ -113,7 +113,7 @@ def vehicle_doc(name: str) -> dict:
     fig = PRESETS[name]
     return {"name": name, "label": fig.name, "vehicle_class": CLASSES[name],
             "source": SOURCES[name],
-            "figures_status": "estimated" if name in ESTIMATED else "sourced",
+            "figures_status": "sourced",  # every preset's figures are (presets.SOURCES)
             "figures": fig.to_json(),
             "derived": {"span_m": fig.span, "line_length_m": fig.line_length,
                         "wing_loading_kgm2": fig.wing_loading_kgm2,
