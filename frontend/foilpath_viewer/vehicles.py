@@ -89,7 +89,9 @@ class VehicleChoice:
         else:
             entry = self.presets.get(label)
             if entry is None:
-                return f"**{label}** (figures not listed by the service)"
+                return (f"**{label}**: not a preset the service lists (the service "
+                        "reads a retired preset's name as its figures, docs/vehicle.md "
+                        "§6.3)")
             fig, source = entry["figures"], entry.get("source", "")
             title = f"**{label}** ({entry.get('vehicle_class', '')})"
             status = f", figures {entry['figures_status']}" if entry.get(

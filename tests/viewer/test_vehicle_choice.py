@@ -53,6 +53,7 @@ def test_the_presets_and_their_figures_are_the_services(listing):
         assert f"mass {fig.mass_kg:g} kg" in text
         assert "figures sourced" in text  # every preset cites its source (GET /v1/vehicles)
     assert c.describe(None) == c.describe("reference")
+    assert "not a preset the service lists" in c.describe("uav-10kg")  # a retired name
     assert CUSTOM not in c.options and c.with_file("heavy-1555kg").file_figures is None
     # version 1's planner kinematics are not a vehicle flown
     assert c.with_file({"v_ss_mps": 7.0}).file_figures is None
