@@ -15,6 +15,11 @@ from foilpath.sim.settings import profile_defaults
 
 def _flight(gusts: bool, seed: int = 1, **guidance):
     doc = load_scenario("paper-nominal").to_json()
+    # the true state (d_err, the height of Eq. 14 and the predicted state are compared with
+    # the true histories) and, in steady wind, the true wind; the sample flies simulated
+    # sensors and the gnss-heading estimator since issue 32
+    doc["sensors"] = {"enabled": False}
+    doc["estimator"] = {"kind": "true"}
     if gusts:
         doc["wind"]["gusts"] = {"model": "dryden", "intensity": "moderate"}
         doc["estimator"] = {"kind": "moving-average"}

@@ -22,18 +22,31 @@ def _strip_times(doc):
     return doc
 
 
+def _idealised(doc: dict) -> dict:
+    """The paper's wind knowledge: the guidance reads the true state and the true wind
+    (the embedded samples fly simulated sensors and ``gnss-heading`` since issue 32)."""
+    doc["estimator"] = {"kind": "true"}
+    doc["sensors"] = {"enabled": False}
+    return doc
+
+
 def test_paper_nominal_lands_within_10_ft():
-    """Sec. IV.A, Fig. 12: no gusts, perfect wind knowledge → impact ≈ on the target."""
-    r = simulate(build(load_scenario("paper-nominal")))
-    assert r.miss_distance_m < 10 * FT
-    assert r.landed_into_wind
-    assert r.plans[0].reason == "initial" and r.plans[0].plan.kind == "bezier"
-    assert r.plans[0].plan.n_curves == 1
-    assert not r.terrain_strike
+    """Sec. IV.A, Fig. 12: no gusts → impact ≈ on the target, both as the sample ships
+    (simulated sensors and the ``gnss-heading`` estimator; measured 2.5 m) and with the
+    paper's perfect wind knowledge (0.4 m)."""
+    for doc in (load_scenario("paper-nominal").to_json(),
+                _idealised(load_scenario("paper-nominal").to_json())):
+        r = simulate(build(parse_scenario(doc)))
+        assert r.miss_distance_m < 10 * FT
+        assert r.landed_into_wind
+        assert r.plans[0].reason == "initial" and r.plans[0].plan.kind == "bezier"
+        assert r.plans[0].plan.n_curves == 1
+        assert not r.terrain_strike
     # the 6DOF flight takes about as long as the kinematic plan predicted: flown without
     # the glide-slope brake, whose energy reserve (planned from 12.8 m lower here, the
-    # height of 14 m of final approach into this wind) the plan's timeline leaves out
-    doc = load_scenario("paper-nominal").to_json()
+    # height of 14 m of final approach into this wind) the plan's timeline leaves out;
+    # with perfect wind knowledge (with the sensors' errors this flight lands 7.4 m off)
+    doc = _idealised(load_scenario("paper-nominal").to_json())
     doc["guidance"]["glide_control"] = False
     r = simulate(build(parse_scenario(doc)))
     assert r.miss_distance_m < 10 * FT

@@ -69,6 +69,8 @@ def test_a_vehicle_that_arrives_high_lands_nearer_with_glide_control():
     """The planner believes the vehicle sinks 8 % faster than it does (planner.kinematics),
     so it arrives high at the FAP and lands long; the glide control takes most of it out."""
     doc = load_scenario("paper-nominal").to_json()
+    doc["estimator"] = {"kind": "true"}  # the true state and wind: only the polar is off
+    doc["sensors"] = {"enabled": False}
     doc["planner"]["kinematics"] = {"v_z_mps": 4.11 * 1.08}
     doc["guidance"]["replan_period_s"] = 0.0
     doc["guidance"]["glide_homing_wind_ratio"] = 0.0  # the Bézier final approach's brake

@@ -47,13 +47,19 @@ def test_crab_compensation_faces_the_wind_on_a_backward_drift():
 def test_embedded_high_wind_scenario_lands_near_the_target_into_the_wind():
     """9 m/s (1.19 V_ss) from the south, hand-off 250 m upwind, 150 m up: was 75.5 m.
     The drift approach flies until the homing approach takes over (measured 2026-12-22:
-    at 8 s, landing 0.0 m off; 9.6 m with the homing approach off)."""
+    at 8 s, landing 0.0 m off; 9.6 m with the homing approach off).  The sample flies
+    simulated sensors and the ``gnss-heading`` estimator since issue 32 (measured
+    2026-12-24: 2.4 m off); the drift approach alone is checked with the true state and
+    wind: with the sensors it circles once at 14 s and lands 41 m off (docs/sensing.md,
+    "Samples fly with sensors on")."""
     r = simulate(build(load_scenario("high-wind")))
     assert r.miss_distance_m <= 15.0
     assert _into_wind_deg(r) <= 45.0
     kinds = [rec.plan.kind for rec in r.plans]
     assert all(k == "drift" for k in kinds[:-1]) and kinds[-1] in ("drift", "homing")
     doc = load_scenario("high-wind").to_json()
+    doc["estimator"] = {"kind": "true"}
+    doc["sensors"] = {"enabled": False}
     doc["guidance"]["glide_homing_wind_ratio"] = 0.0
     off = simulate(build(parse_scenario(doc)))
     assert all(rec.plan.kind == "drift" for rec in off.plans)

@@ -17,6 +17,10 @@ from foilpath.sim.closed_loop import simulate
 
 def _fly(north_m: float, east_m: float, heading_deg: float, ratio: float):
     doc = load_scenario("paper-nominal").to_json()
+    # the wind known exactly, the true state (the sample flies simulated sensors and the
+    # gnss-heading estimator since issue 32)
+    doc["estimator"] = {"kind": "true"}
+    doc["sensors"] = {"enabled": False}
     doc["wind"]["speed_mps"] = 6.4
     doc["handoff"].update({"north_m": north_m, "east_m": east_m, "heading_deg": heading_deg})
     doc["guidance"]["glide_homing_wind_ratio"] = ratio
