@@ -31,6 +31,10 @@ DEFAULT_OPENING_TIME_S = 4.0
 DEFAULT_RELEASE_ALTITUDE_M = 1500.0
 """A release's altitude above the target's ground when the drop had none (the
 ``waimea-canyon-release`` sample's)."""
+SENSING_SECTIONS = ("estimator", "sensors")
+"""Scenario sections that say how the guidance senses the flight (docs/sensing.md): a new
+terrain's drop keeps them from the drop before it, as it keeps the wind (the embedded
+samples fly simulated sensors and the ``gnss-heading`` estimator, issue 32 §2)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,24 @@ class DropSettings:
         return self.release_altitude_m if self.from_release else self.altitude_m
 
     @property
+    def sensors_on(self) -> bool:
+        """The file's ``sensors.enabled``: the guidance reads simulated GNSS, barometer and
+        heading sensors (docs/sensing.md); False: the true state."""
+        return bool((self.extra.get("sensors") or {}).get("enabled", False))
+
+    @property
+    def sensing_label(self) -> str:
+        """What the guidance reads, for a person: the estimator and the sensors."""
+        return (f"{self.estimator} wind estimator, "
+                + ("simulated sensors (GNSS, barometer, heading)" if self.sensors_on else
+                   "the true state (no simulated sensors)"))
+
+    def sensing_extra(self) -> dict:
+        """The sections of :data:`SENSING_SECTIONS` this drop's file gives (a copy):
+        what a drop built afresh (a new terrain's) keeps of this one."""
+        return {k: copy.deepcopy(self.extra[k]) for k in SENSING_SECTIONS if k in self.extra}
+
+    @property
     def terrain_label(self) -> str:
         t = self.terrain
         return str(t.get("builtin") or t.get("uploaded") or t.get("file") or "terrain")
@@ -117,8 +139,8 @@ class DropSettings:
         text = (f"Drop set in the viewer on {self.terrain_label}: target "
                 f"{self.target_north_m:.0f} N {self.target_east_m:.0f} E m; {start}; wind "
                 f"{self.wind_speed_mps:.1f} m/s ({kt_from_mps(self.wind_speed_mps):.1f} kt) "
-                f"from {self.wind_from_deg % 360:03.0f} deg, {gusts}; {self.estimator} wind "
-                f"estimator; seed {self.seed}"
+                f"from {self.wind_from_deg % 360:03.0f} deg, {gusts}; {self.sensing_label}; "
+                f"seed {self.seed}"
                 + ("" if self.vehicle is None else f"; vehicle {self.vehicle_label}") + "."
                 + (f" Edited from '{origin}'." if origin and origin != name else ""))
         return replace(self, name=name, description=text)

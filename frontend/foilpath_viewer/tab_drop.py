@@ -84,6 +84,7 @@ class DropTab:
             self.gust_int = gui.add_dropdown("Gust intensity", ("light",),
                                              initial_value="light")
             self.est = gui.add_dropdown("Wind estimator", ("true",), initial_value="true")
+            self.sensing_md = gui.add_markdown("")
             self.seed = gui.add_number("Seed", 1, step=1)
         with gui.add_folder("Vehicle"):
             self.vehicle_dd = gui.add_dropdown(
@@ -208,7 +209,7 @@ class DropTab:
     def _default_drop(self, info, grid) -> DropSettings:
         """A new terrain's drop: at its suggested target, or on land nearest the grid's
         centre (an SRTM tile's centre may be sea), with a warning about water.  The wind
-        (speed and direction) stays the operator's."""
+        (speed and direction) and the sensing (estimator, sensors) stay the operator's."""
         s = self.s
         st = info.suggested_target or {}
         d = s.drop
@@ -241,7 +242,8 @@ class DropTab:
                             altitude_m=round(alt, 1), heading_deg=0.0,
                             wind_speed_mps=d.wind_speed_mps, wind_from_deg=wind_from,
                             gust_model=d.gust_model, gust_intensity=d.gust_intensity,
-                            estimator=d.estimator, seed=d.seed, vehicle=d.vehicle)
+                            estimator=d.estimator, seed=d.seed, vehicle=d.vehicle,
+                            extra=d.sensing_extra())
         return drop.retitled("")
 
     def upload_refused(self, filename: str, size: int, limit: int) -> None:
@@ -382,6 +384,7 @@ class DropTab:
             f"**{ft_from_m(d.start_altitude_m):.0f} ft** · wind "
             f"{d.wind_speed_mps:.2f} m/s = **{kt_from_mps(d.wind_speed_mps):.1f} kt** from "
             f"{d.wind_from_deg % 360:03.0f}°")
+        self.sensing_md.content = f"Guidance reads: {d.sensing_label}"
 
     # ------------------------------------------------------------------- clicks -------
     def set_click_mode(self, mode: str) -> None:
