@@ -61,10 +61,17 @@ def test_cells_agree_with_single_plan_calls(nominal_setup, nominal_map):
 
 
 def test_cell_agrees_with_the_plan_command_output(nominal_setup, nominal_map, tmp_path):
-    """Through the real CLI: scenario file with the cell's hand-off → ``foilpath plan``."""
+    """Through the real CLI: scenario file with the cell's hand-off → ``foilpath plan``.
+    A cell is planned from the true hand-off state in the nominal wind; ``foilpath plan``
+    answers with the flight's first plan, which with the sample's simulated sensors and
+    ``gnss-heading`` (issue 32) is made from the sensed state and the estimated wind, so the
+    cell's file reads the true state and wind."""
     for c in _pick(nominal_map, per_kind=1):
         src = tmp_path / f"cell-{c.kind}.json"
-        src.write_text(json.dumps(_with_handoff(nominal_setup.scenario, c).to_json()))
+        doc = _with_handoff(nominal_setup.scenario, c).to_json()
+        doc["estimator"] = {"kind": "true"}
+        doc["sensors"] = {"enabled": False}
+        src.write_text(json.dumps(doc))
         out = tmp_path / f"cell-{c.kind}.plan.json"
         assert cli_main(["plan", str(src), "--out", str(out)]) == 0
         doc = json.loads(out.read_text())

@@ -161,6 +161,12 @@ def test_rehearsal_in_the_browser(service, viewer, browser, tmp_path):
     # Terrains are listed by name; the vocabulary came from the service.
     assert "waimea-canyon" in s.drop_tab.terrain_dd.options
     assert s.vocab.fallback_kinds == {"circle", "dubins"} and "gnss-ls" in s.drop_tab.est.options
+    # The sample drop senses like a real one (issue 32 §2): the Drop tab shows its
+    # estimator and says the guidance reads simulated sensors; the files sent carry both.
+    assert s.drop_tab.est.value == "gnss-heading"
+    assert "simulated sensors" in s.drop_tab.sensing_md.content
+    sent = s.drop.to_scenario()
+    assert sent["estimator"]["kind"] == "gnss-heading" and sent["sensors"]["enabled"] is True
     # Framed on load; no final-approach point before a plan (it is the plan's).
     assert s.layers.frames and s.layers.frames[0] == "load"
     assert scene.get_handle_by_name("/plan/fap") is None
