@@ -15,9 +15,11 @@ from foilpath.campaign.spec import load_campaign
 from foilpath.environment.sensors import SensorConfig
 from foilpath.scenario import SCENARIO_DIR, build, embedded_scenarios, load_scenario
 
-PENDING_ISSUE_31 = {"paper-nominal-uav", "paper-nominal-cargo"}
-"""Samples the lead edits for issue 31: they get the same two blocks there (the report of
-issue 32 §2 gives them); until then they may still be without."""
+EXEMPT = {"paper-nominal-cargo"}
+"""The one sample that keeps perfect wind knowledge: with the default sensors and
+``gnss-heading`` it lands 146 m off (the estimator's first-turn transient crosses the
+homing hand-over's threshold; docs/sensing.md "Samples fly with sensors on"), and its
+description says so."""
 
 
 def _raw(name: str) -> dict:
@@ -27,8 +29,10 @@ def _raw(name: str) -> dict:
 @pytest.mark.parametrize("name", embedded_scenarios())
 def test_every_sample_flies_simulated_sensors_and_gnss_heading(name):
     raw = _raw(name)
-    if name in PENDING_ISSUE_31 and "sensors" not in raw:
-        pytest.skip(f"{name}: pending issue 31")
+    if name in EXEMPT:
+        assert "sensors" not in raw and "perfect wind knowledge" in raw["description"]
+        assert "146 m" in raw["description"]  # and why
+        return
     # spelled out in the file, and exactly the documented default sensors
     assert raw["estimator"] == {"kind": "gnss-heading"}, name
     assert raw["sensors"] == {"enabled": True}, name
@@ -40,11 +44,11 @@ def test_every_sample_flies_simulated_sensors_and_gnss_heading(name):
     assert setup.flight.estimator["kind"] == "gnss-heading"
 
 
-def test_the_sensed_samples_are_all_but_the_pending_ones():
+def test_the_sensed_samples_are_all_but_the_exempt_one():
     names = set(embedded_scenarios())
-    assert PENDING_ISSUE_31 <= names
+    assert EXEMPT <= names
     sensed = {n for n in names if _raw(n).get("sensors", {}).get("enabled")}
-    assert names - PENDING_ISSUE_31 <= sensed
+    assert names - EXEMPT == sensed
     assert {"waimea-canyon-drop", "paper-nominal", "waimea-canyon-release"} <= sensed
 
 
