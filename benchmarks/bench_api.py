@@ -22,8 +22,7 @@ import collections
 import json
 import math
 import os
-import socket
-import subprocess
+import signal
 import sys
 import tempfile
 import time
@@ -35,6 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from corpus import paper_like  # noqa: E402
 from foilpath.scenario import reference_kinematics  # noqa: E402
+from foilpath_api.live import free_port, start_service, stop_service, wait_up  # noqa: E402
 
 
 def scenario_bodies(n: int) -> list[bytes]:
@@ -51,35 +51,6 @@ def scenario_bodies(n: int) -> list[bytes]:
                "wind": {"speed_mps": speed, "from_deg": (to_deg + 180.0) % 360.0}}
         out.append(json.dumps(doc).encode())
     return out
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_server(port: int, data_dir: str) -> subprocess.Popen:
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    env.pop("FOILPATH_API_TOKEN", None)
-    return subprocess.Popen([sys.executable, "-m", "foilpath.cli", "serve", "--port", str(port),
-                             "--data-dir", data_dir], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
-
-
-def wait_up(base: str, proc: subprocess.Popen, timeout_s: float = 120.0) -> dict:
-    t_end = time.monotonic() + timeout_s
-    while time.monotonic() < t_end:
-        if proc.poll() is not None:
-            raise SystemExit(f"server exited: {proc.stderr.read().decode()[-2000:]}")
-        try:
-            r = httpx.get(f"{base}/healthz", timeout=1.0)
-            if r.status_code == 200:
-                return r.json()
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("server did not come up")
 
 
 def _cpu_s(pid: int) -> float:
@@ -193,7 +164,7 @@ def main() -> None:
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix="foilpath-bench-api-") as data:
-        proc = start_server(port, data)
+        proc = start_service(port, data, workers=None)  # the service's own worker count
         try:
             health = wait_up(base, proc)
             print(f"bench-api: foilpath serve on {base}, {health['workers']} worker processes, "
@@ -228,11 +199,7 @@ def main() -> None:
                   f"{len(t2.lat.get(503, [])) - t2.retry_after} 503s without Retry-After")
             print(f"  load average {os.getloadavg()[0]:.1f} at the end")
         finally:
-            proc.terminate()
-            try:
-                proc.wait(30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_service(proc, sig=signal.SIGTERM)
 
 
 if __name__ == "__main__":

@@ -26,13 +26,14 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import httpx
+from foilpath_api.live import free_port, start_service, stop_service, wait_up
 
 LIMITS = {"FOILPATH_MAX_SIM_TIME_S": "60", "FOILPATH_MIN_DT_S": "0.02",
           "FOILPATH_MAX_MPC_HORIZON_S": "3", "FOILPATH_MAX_TOTAL_TIME_CAP_S": "0.2",
@@ -47,14 +48,6 @@ CONFIG = """\
 [checks.positive_data_acceptance]
 expected-statuses = ["2xx", "401", "403", "404", "409", "422"]
 """
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def main(argv=None) -> int:
@@ -73,23 +66,14 @@ def main(argv=None) -> int:
            **LIMITS}
     env.pop("FOILPATH_API_TOKEN", None)
     log = open(tmp / "serve.log", "wb")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen([sys.executable, "-m", "foilpath.cli", "serve", "--port",
-                             str(port), "--data-dir", str(tmp / "data"), "--workers", "1"],
-                            env=env, stdout=log, stderr=subprocess.STDOUT)
+    proc = start_service(port, tmp / "data", extra_env=LIMITS, stdout=log,
+                         stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
     try:
-        t_end = time.monotonic() + 180.0
-        while True:
-            if proc.poll() is not None:
-                raise SystemExit((tmp / "serve.log").read_text()[-3000:])
-            try:
-                if httpx.get(f"{base}/healthz", timeout=1.0).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > t_end:
-                raise SystemExit("the service did not start within 180 s")
-            time.sleep(0.5)
+        try:
+            wait_up(base, proc, timeout_s=180.0, log_path=tmp / "serve.log")
+        except RuntimeError as exc:
+            raise SystemExit(str(exc)) from None
         cfg = tmp / "schemathesis.toml"
         cfg.write_text(CONFIG)
         st = Path(sys.executable).with_name("st")
@@ -110,11 +94,7 @@ def main(argv=None) -> int:
               f"report in {report_dir}", flush=True)
         return rc
     finally:
-        proc.terminate()
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_service(proc, sig=signal.SIGTERM)
         log.close()
         text = (tmp / "serve.log").read_text(errors="replace")
         errors = [ln for ln in text.splitlines() if "Traceback" in ln or " 500 " in ln

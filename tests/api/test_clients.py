@@ -38,7 +38,7 @@ def live(tmp_path_factory):
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     proc = start_service(port, tmp_path_factory.mktemp("live-data"),
-                         {"FOILPATH_MAX_TOTAL_TIME_CAP_S": "2"})
+                         extra_env={"FOILPATH_MAX_TOTAL_TIME_CAP_S": "2"})
     try:
         wait_up(base, proc)
         yield base

@@ -6,33 +6,19 @@ End-to-end and slower than the route tests (two server starts): marked ``slow``.
 
 from __future__ import annotations
 
-import os
 import signal
-import socket
 import subprocess
-import sys
 import time
 
 import httpx
 import pytest
-from api_helpers import wait_up
+from api_helpers import free_port, start_service, wait_up
 
 pytestmark = pytest.mark.slow
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _start(port: int, data_dir, extra_env: dict | None = None) -> subprocess.Popen:
-    env = {**os.environ, "FOILPATH_CAMPAIGN_EXECUTOR": "serial", "MPLBACKEND": "Agg",
-           **(extra_env or {})}
-    env.pop("FOILPATH_API_TOKEN", None)
-    return subprocess.Popen([sys.executable, "-m", "foilpath.cli", "serve", "--port", str(port),
-                             "--data-dir", str(data_dir), "--workers", "1"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+def _start(port: int, data_dir) -> subprocess.Popen:
+    return start_service(port, data_dir, stdout=subprocess.PIPE)
 
 
 def _kill(proc: subprocess.Popen) -> None:
@@ -42,7 +28,7 @@ def _kill(proc: subprocess.Popen) -> None:
 
 
 def test_restart_keeps_writes_and_interrupts_campaigns(tmp_path):
-    port = _free_port()
+    port = free_port()
     base = f"http://127.0.0.1:{port}"
     proc = _start(port, tmp_path)
     try:

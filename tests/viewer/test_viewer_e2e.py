@@ -20,9 +20,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import socket
+import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -36,6 +35,8 @@ from foilpath_viewer.session import ViewerConfig
 from foilpath_viewer.tab_fly import same_plan
 from replay_record import node_names, replay_record
 
+from foilpath_api.live import free_port, start_service, stop_service, wait_up
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
                  "--disable-background-networking", "--disable-component-update",
@@ -46,12 +47,6 @@ MAX_UPLOAD = 1024 * 1024
 DEM = Path(__file__).resolve().parents[2] / "terrain" / "dem" / "N22W160.hgt.zip"
 
 pytestmark = pytest.mark.slow
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def wait_for(pred, timeout: float, what: str, interval: float = 0.1):
@@ -68,32 +63,16 @@ def wait_for(pred, timeout: float, what: str, interval: float = 0.1):
 def service(tmp_path_factory):
     port = free_port()
     data = tmp_path_factory.mktemp("service-data")
-    env = dict(os.environ, FOILPATH_CAMPAIGN_EXECUTOR="serial",
-               NUMBA_CACHE_DIR=os.environ.get("NUMBA_CACHE_DIR",
-                                              str(Path.cwd() / ".cache" / "numba")))
+    numba = os.environ.get("NUMBA_CACHE_DIR", str(Path.cwd() / ".cache" / "numba"))
     log = open(data / "serve.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "foilpath.cli", "serve", "--port", str(port),
-                             "--data-dir", str(data), "--workers", "1"],
-                            stdout=log, stderr=subprocess.STDOUT, env=env)
+    proc = start_service(port, data, extra_env={"NUMBA_CACHE_DIR": numba}, stdout=log,
+                         stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
-
-    def up():
-        if proc.poll() is not None:
-            raise AssertionError(f"service exited: {(data / 'serve.log').read_text()}")
-        try:
-            return httpx.get(url + "/healthz", timeout=1).status_code == 200
-        except httpx.HTTPError:
-            return False
-
     try:
-        wait_for(up, 90, "the service's /healthz")
+        wait_up(url, proc, 90.0, log_path=data / "serve.log")
         yield url
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_service(proc, timeout_s=10.0, sig=signal.SIGTERM)
         log.close()
 
 
