@@ -93,3 +93,40 @@ def test_kernel_straight_path_altitude_closed_form():
     assert out[K.OUT_Z_FINAL] == pytest.approx(expected, abs=1e-6)
     assert out[K.OUT_MAX_RATE] == pytest.approx(0.0, abs=1e-9)
     assert path[-1, K.COL_T] == pytest.approx(300.0 / 5.56, rel=1e-9)
+
+
+def test_kernel_scratch_reuse_is_bit_identical():
+    """The kernel's ``work`` scratch keeps the fine grid's Bernstein weights between calls:
+    the outputs with a reused scratch (also one last used at another N, whose table must
+    be rebuilt) are the same bits as with a fresh one, and a short scratch is refused."""
+    from foilpath.environment.terrain import Heightfield
+    rng = np.random.default_rng(11)
+    heights, hn0, he0, hdn, hde = Heightfield.flat().kernel_args
+    geo = np.array([[-400.0, 30.0], [1.0, 0.0], [-25.0, 0.0], [-1.0, 0.0], [0.0, 0.0],
+                    [-2.0, 1.0]])
+    scal = np.zeros(K.N_SCAL)
+    scal[K.S_V], scal[K.S_VZ], scal[K.S_KYR] = P.v_ss_mps, P.v_z_mps, P.k_yr_m_per_rad
+    scal[K.S_Z0], scal[K.S_FA_SPEED] = 150.0, P.v_ss_mps - 2.0
+    scal[K.S_BUFFER], scal[K.S_ZR], scal[K.S_KM], scal[K.S_KCP] = 5.0, 0.6, 1e-3, 1e-3
+    scal[K.S_HN0], scal[K.S_HE0], scal[K.S_HDN], scal[K.S_HDE] = hn0, he0, hdn, hde
+    nc, n_fa = 2, 10
+    for n_per in (50, 23):
+        work = np.zeros(K.work_size(nc, 37, n_fa) + K.work_size(nc, n_per, n_fa))
+        K.evaluate_packed(np.array([60.0, 60.0, 60.0, 60.0, -200.0, 100.0, 2.0]), nc, 37, n_fa,
+                          geo, scal, heights, np.zeros((K.path_rows(nc, 37, n_fa), 5)),
+                          np.zeros(K.OUT_SIZE + nc * K.RATE_GROUPS), work)
+        assert work[0] == 2 * 37
+        for _ in range(20):
+            x = np.concatenate([rng.uniform(5.0, 200.0, 2 * nc),
+                                rng.uniform(-300.0, 300.0, 2), rng.uniform(-3.0, 3.0, 1)])
+            res = []
+            for w in (None, work):
+                path = np.zeros((K.path_rows(nc, n_per, n_fa), 5))
+                out = np.zeros(K.OUT_SIZE + nc * K.RATE_GROUPS)
+                c = K.evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out, w)
+                res.append((np.float64(c).tobytes(), path.tobytes(), out.tobytes()))
+            assert res[0] == res[1]
+        assert work[0] == 2 * n_per
+    with pytest.raises(ValueError, match="work is shorter"):
+        K.evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out,
+                          np.zeros(K.work_size(nc, n_per, n_fa) - 1))

@@ -151,16 +151,58 @@ def _control_points(x, nc, sn, se, cun, cue, fn, fe, dwn, dwe):
     return cps
 
 
-@nb.njit(cache=True)
-def _bez(cp, i, t):
+@nb.njit(cache=True, inline="always")
+def _bern(t):
+    """The cubic Bernstein weights (s³, 3s²t, 3st², t³) at ``t``, s = 1 − t.  The fine
+    grid's table (:func:`_fine_table`) and every other point of a curve (:func:`_bez_c`)
+    take them from here, so the weights of a τ are the same bits either way."""
     s = 1.0 - t
-    b0 = s * s * s
-    b1 = 3.0 * s * s * t
-    b2 = 3.0 * s * t * t
-    b3 = t * t * t
-    n = b0 * cp[i, 0, 0] + b1 * cp[i, 1, 0] + b2 * cp[i, 2, 0] + b3 * cp[i, 3, 0]
-    e = b0 * cp[i, 0, 1] + b1 * cp[i, 1, 1] + b2 * cp[i, 2, 1] + b3 * cp[i, 3, 1]
+    return s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t
+
+
+@nb.njit(cache=True, inline="always")
+def _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t):
+    """The point at ``t`` of the cubic with control points (c0n, c0e) … (c3n, c3e), m."""
+    b0, b1, b2, b3 = _bern(t)
+    n = b0 * c0n + b1 * c1n + b2 * c2n + b3 * c3n
+    e = b0 * c0e + b1 * c1e + b2 * c2e + b3 * c3e
     return n, e
+
+
+@nb.njit(cache=True)
+def work_size(nc, n_per, n_fa):
+    """Length of the ``work`` scratch of :func:`evaluate_chain` (float64): the fine grid
+    size, five tables of the fine grid (τ_k and its four Bernstein weights), four per
+    call (arc length, air velocity, time step), then two per path row
+    (:func:`path_rows`)."""
+    return 1 + 9 * FINE_FACTOR * n_per + 2 * (nc * (n_per - 1) + n_fa)
+
+
+@nb.njit(cache=True)
+def _fine_table(work, n_fine):
+    """Fill ``work``'s fine-grid tables: τ_k = k / (n_fine − 1) and the Bernstein
+    weights of each (:func:`_bern`); ``work[0] = n_fine``."""
+    for k in range(n_fine):
+        t = k / (n_fine - 1.0)
+        b0, b1, b2, b3 = _bern(t)
+        work[1 + k] = t
+        work[1 + n_fine + k] = b0
+        work[1 + 2 * n_fine + k] = b1
+        work[1 + 3 * n_fine + k] = b2
+        work[1 + 4 * n_fine + k] = b3
+    work[0] = n_fine
+
+
+@nb.njit(cache=True, inline="always")
+def _group(k, n):
+    """min(k · RATE_GROUPS // n, RATE_GROUPS − 1) for 0 ≤ k, 0 < n, without an integer
+    division: the largest g < RATE_GROUPS with g · n ≤ k · RATE_GROUPS."""
+    g = 0
+    m = k * RATE_GROUPS
+    for q in range(1, RATE_GROUPS):
+        if m >= q * n:
+            g = q
+    return g
 
 
 @nb.njit(cache=True)
@@ -185,17 +227,18 @@ start, when it is farther), m; the excess joins the clearance constraint
 
 
 @nb.njit(cache=True)
-def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out):
+def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out, work=None):
     """:func:`evaluate_chain` with its arguments packed in two arrays (one cheap dispatch
     per evaluation from the optimiser's callback): ``geo`` (6, 2) rows G_*, ``scal``
-    (N_SCAL,) entries S_*."""
+    (N_SCAL,) entries S_*; ``work`` its scratch (optional, see :func:`work_size`)."""
     cost = evaluate_chain(x, nc, n_per, geo[G_START], geo[G_COURSE], geo[G_FAP],
                           geo[G_DOWN], geo[G_TARGET], geo[G_WIND], scal[S_V], scal[S_VZ],
                           scal[S_KYR], scal[S_Z0], scal[S_PSI0], scal[S_FA_SPEED],
                           scal[S_FA_HEADING], n_fa, heights, scal[S_HN0], scal[S_HE0],
                           scal[S_HDN], scal[S_HDE], scal[S_BUFFER], scal[S_ZR], scal[S_KM],
                           scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0, scal[S_TURN] > 0.0,
-                          scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP])
+                          scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP],
+                          work)
     if scal[S_DOWN_MAX] > 0.0:
         b = downwind_bound_margin(nc, n_per, geo, scal, path)
         if b < out[OUT_MIN_MARGIN]:
@@ -232,7 +275,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                    v_air, v_z, k_yr, z0, psi0, fa_speed, fa_heading, n_fa,
                    heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r, k_m, k_cp, path, out,
                    headings=True, turn_polar=False, vh1=0.0, vh2=0.0, vz1=0.0, vz2=0.0,
-                   rate_cap=1.0):
+                   rate_cap=1.0, work=None):
     """Evaluate one candidate chain (Eqs. 6-11); fills ``path`` and ``out``.
 
     Parameters
@@ -277,17 +320,32 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         The turn polar's a1, a2 (m/rad, m s/rad²) of V_h(ψ̇) and b1, b2 of V_z(ψ̇).
     rate_cap : float
         |ψ̇| at which the polar is clipped, rad/s.
+    work : ndarray (work_size(nc, n_per, n_fa),), optional
+        Scratch (float64, zeros or reused from an earlier call): the fine grid's
+        Bernstein weights, kept between calls (rebuilt when ``work[0]`` is not the fine
+        grid's size), and the per-call tables.  Allocated when omitted.
 
     Returns
     -------
     float
         The cost J_B (Eq. 9 for one curve, Eq. 11 for several).
     """
-    cps = _control_points(x, nc, start[0], start[1], course_unit[0], course_unit[1],
-                          fap[0], fap[1], downwind_unit[0], downwind_unit[1])
     n_fine = FINE_FACTOR * n_per
-    s_fine = np.empty(n_fine)
-    tau_fine = np.empty(n_fine)
+    if work is None:
+        work = np.zeros(work_size(nc, n_per, n_fa))
+    elif work.shape[0] < work_size(nc, n_per, n_fa):
+        raise ValueError("work is shorter than work_size(nc, n_per, n_fa)")
+    if work[0] != n_fine:
+        _fine_table(work, n_fine)
+    tau_fine = work[1:1 + n_fine]  # the fine parameters τ_k = k / (n_fine − 1)
+    b0_f = work[1 + n_fine:1 + 2 * n_fine]  # their Bernstein weights (_bern)
+    b1_f = work[1 + 2 * n_fine:1 + 3 * n_fine]
+    b2_f = work[1 + 3 * n_fine:1 + 4 * n_fine]
+    b3_f = work[1 + 4 * n_fine:1 + 5 * n_fine]
+    s_fine = work[1 + 5 * n_fine:1 + 6 * n_fine]
+    fa_n = work[1 + 6 * n_fine:1 + 7 * n_fine]  # air velocity and time step of fine segments
+    fa_e = work[1 + 7 * n_fine:1 + 8 * n_fine]
+    fdt = work[1 + 8 * n_fine:1 + 9 * n_fine]
     row = 0
     w_n = wind[0]
     w_e = wind[1]
@@ -302,39 +360,66 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     f_an = v_air * math.cos(psi0)  # air velocity of the previous fine segment
     f_ae = v_air * math.sin(psi0)
     f_dt = 0.0
+    # control points of curve i (those of _control_points, computed in the same way)
+    p0n, p0e, t0n, t0e = start[0], start[1], course_unit[0], course_unit[1]
     for i in range(nc):
-        # arc-length table
-        pn, pe = _bez(cps, i, 0.0)
+        if i < nc - 1:
+            base = 2 * nc + 3 * i
+            p3n = x[base]
+            p3e = x[base + 1]
+            t3n = math.cos(x[base + 2])
+            t3e = math.sin(x[base + 2])
+        else:
+            p3n, p3e = fap[0], fap[1]
+            t3n, t3e = -downwind_unit[0], -downwind_unit[1]
+        d_a = x[2 * i]
+        d_b = x[2 * i + 1]
+        c0n, c0e = p0n, p0e
+        c1n, c1e = p0n + d_a * t0n, p0e + d_a * t0e
+        c2n, c2e = p3n - d_b * t3n, p3e - d_b * t3e
+        c3n, c3e = p3n, p3e
+        p0n, p0e, t0n, t0e = p3n, p3e, t3n, t3e
+        # arc-length table and each fine segment's air velocity and time step; the yaw
+        # rates follow in a second pass (the segments do not depend on each other)
+        pn = b0_f[0] * c0n + b1_f[0] * c1n + b2_f[0] * c2n + b3_f[0] * c3n
+        pe = b0_f[0] * c0e + b1_f[0] * c1e + b2_f[0] * c2e + b3_f[0] * c3e
         s_fine[0] = 0.0
-        tau_fine[0] = 0.0
         for k in range(1, n_fine):
-            t = k / (n_fine - 1.0)
-            qn, qe = _bez(cps, i, t)
+            qn = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
+            qe = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
             seg = _norm(qn - pn, qe - pe)
             s_fine[k] = s_fine[k - 1] + seg
-            tau_fine[k] = t
             if seg > 1e-9:
                 an_k, ae_k, vg_k, ok_k = _air_velocity((qn - pn) / seg, (qe - pe) / seg, w_n,
                                                        w_e, v_air)
                 if not ok_k:
                     wind_bad += 1.0
                     vg_k = 0.1
-                dt_k = seg / vg_k
-                dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
-                half = 0.5 * (dt_k + f_dt)
-                if dpsi > 1e-12:
-                    rate = dpsi / half if half > 1e-12 else 1e3
-                    if rate > fine_rate:
-                        fine_rate = rate
-                    if grouped:
-                        g = OUT_SIZE + i * RATE_GROUPS + min(k * RATE_GROUPS // n_fine,
-                                                             RATE_GROUPS - 1)
-                        if rate > out[g]:
-                            out[g] = rate
-                f_an = an_k
-                f_ae = ae_k
-                f_dt = dt_k
+                fa_n[k] = an_k
+                fa_e[k] = ae_k
+                fdt[k] = seg / vg_k  # ≥ 0
+            else:
+                fdt[k] = -1.0  # no segment: no yaw rate, the previous air velocity holds
             pn, pe = qn, qe
+        for k in range(1, n_fine):
+            dt_k = fdt[k]
+            if dt_k < 0.0:
+                continue
+            an_k = fa_n[k]
+            ae_k = fa_e[k]
+            dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
+            half = 0.5 * (dt_k + f_dt)
+            if dpsi > 1e-12:
+                rate = dpsi / half if half > 1e-12 else 1e3
+                if rate > fine_rate:
+                    fine_rate = rate
+                if grouped:
+                    g = OUT_SIZE + i * RATE_GROUPS + _group(k, n_fine)
+                    if rate > out[g]:
+                        out[g] = rate
+            f_an = an_k
+            f_ae = ae_k
+            f_dt = dt_k
         total = s_fine[n_fine - 1]
         j0 = 0 if i == 0 else 1
         kk = 0
@@ -350,7 +435,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             if f > 1.0:
                 f = 1.0
             t = tau_fine[kk] + f * (tau_fine[kk + 1] - tau_fine[kk])
-            qn, qe = _bez(cps, i, t)
+            qn, qe = _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t)
             path[row, COL_N] = qn
             path[row, COL_E] = qe
             row += 1
@@ -364,8 +449,8 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     n_rows = row
 
     # air velocity and time step per segment (the heading is its direction)
-    air_n = np.empty(n_rows)
-    air_e = np.empty(n_rows)
+    air_n = work[1 + 9 * n_fine:1 + 9 * n_fine + n_rows]
+    air_e = work[1 + 9 * n_fine + n_rows:1 + 9 * n_fine + 2 * n_rows]
     t_acc = 0.0
     path[0, COL_T] = 0.0
     fa_an = v_air * math.cos(fa_heading)
@@ -410,7 +495,13 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     t_ss_k = 0.0  # constant-airspeed time of row k (path[k, COL_T] before any rewrite)
     dt_prev_ss = 0.0
     t_turn = 0.0
+    ci = 0  # curve of row k, k // (n_per - 1) (below the final approach)
+    kl = -1  # row k's index in curve ci, k - ci (n_per - 1)
     for k in range(n_rows - 1):
+        kl += 1
+        if kl == n_per - 1:
+            kl = 0
+            ci += 1
         t_ss_next = path[k + 1, COL_T]
         dt_k = t_ss_next - t_ss_k
         turn = 0.0
@@ -436,12 +527,10 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             if rate > max_rate:
                 max_rate = rate
             if grouped:
-                ci = min(k // (n_per - 1), nc - 1)
                 if k >= n_curve_rows - 1:
                     g = OUT_SIZE + nc * RATE_GROUPS - 1
                 else:
-                    g = OUT_SIZE + ci * RATE_GROUPS + min(
-                        (k - ci * (n_per - 1)) * RATE_GROUPS // (n_per - 1), RATE_GROUPS - 1)
+                    g = OUT_SIZE + ci * RATE_GROUPS + _group(kl, n_per - 1)
                 if rate > out[g]:
                     out[g] = rate
             turn = dpsi
@@ -515,8 +604,9 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
 # The callbacks receive one pointer: an int64 array ``hdr`` with sizes and the
 # addresses of the arrays they work on.
 I_NC, I_NPER, I_NFA, I_NX, I_HROWS, I_HCOLS, I_PROWS = range(7)
-I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE, I_NGROUPS = range(7, 14)
-N_HDR = 14
+I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE, I_NGROUPS, I_WORK = range(7, 15)
+N_HDR = 15
+"""``hdr[I_WORK]``: the address of the kernel's ``work`` scratch (:func:`work_size`)."""
 # ``state`` (float64): counters, flags and the best point, written by the callbacks
 ST_EVALS, ST_BEST_COST, ST_HAVE_BEST, ST_ABS, ST_FTOL_ABS, ST_RATE_LIMIT, ST_HAS_LAST = range(7)
 ST_LAST_VALS = 7  # 3 values: cost, c_rate, c_clear
@@ -554,14 +644,15 @@ def new_state(nx: int, rate_limit: float, ftol_abs: float) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st):
+def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st, work=None):
     """What the optimiser's callbacks need at ``x``: (cost, c_rate, c_clear).
 
     The kernel runs once per distinct point (NLopt's COBYLA asks for the objective and
     then the constraints at the same x; the last point is kept in ``st``), the evaluation
     count and the best feasible point are kept in ``st``, and ``st[ST_ABS]`` is set once a
     feasible point misses by less than ``st[ST_FTOL_ABS]``.  Both optimiser routes (the
-    compiled callbacks below and the Python wrapper in the planner) call this.
+    compiled callbacks below and the Python wrapper in the planner) call this; ``work``
+    is the kernel's scratch (:func:`evaluate_chain`).
     """
     n = x.shape[0]
     same = st[ST_HAS_LAST] > 0.0
@@ -572,7 +663,7 @@ def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st):
                 break
     if same:
         return st[ST_LAST_VALS], st[ST_LAST_VALS + 1], st[ST_LAST_VALS + 2]
-    evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out)
+    evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out, work)
     st[ST_EVALS] += 1.0
     if (scal[S_DOWN_MAX] > 0.0
             and downwind_bound_margin(nc, n_per, geo, scal, path) <= out[OUT_MIN_MARGIN]):
@@ -622,7 +713,8 @@ def _views(hdr_ptr):
     heights = nb.carray(_f64_ptr(hdr[I_HEIGHTS]), (hdr[I_HROWS], hdr[I_HCOLS]))
     path = nb.carray(_f64_ptr(hdr[I_PATH]), (hdr[I_PROWS], 5))
     out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE + hdr[I_NGROUPS])
-    return hdr, st, geo, scal, heights, path, out
+    work = nb.carray(_f64_ptr(hdr[I_WORK]), work_size(hdr[I_NC], hdr[I_NPER], hdr[I_NFA]))
+    return hdr, st, geo, scal, heights, path, out, work
 
 
 _OBJ_SIG = types.float64(types.uint32, types.CPointer(types.float64),
@@ -634,9 +726,9 @@ _CON_SIG = types.void(types.uint32, types.CPointer(types.float64), types.uint32,
 
 @nb.cfunc(_OBJ_SIG, cache=True)
 def objective_cfunc(n, x, grad, hdr_ptr):
-    hdr, st, geo, scal, heights, path, out = _views(hdr_ptr)
+    hdr, st, geo, scal, heights, path, out, work = _views(hdr_ptr)
     cost, _, _ = point_values(nb.carray(x, n), hdr[I_NC], hdr[I_NPER], hdr[I_NFA], geo, scal,
-                              heights, path, out, st)
+                              heights, path, out, st, work)
     if st[ST_ABS] > 0.0:
         return STOP_SIGNAL
     return cost
@@ -644,9 +736,9 @@ def objective_cfunc(n, x, grad, hdr_ptr):
 
 @nb.cfunc(_CON_SIG, cache=True)
 def constraints_cfunc(m, result, n, x, grad, hdr_ptr):
-    hdr, st, geo, scal, heights, path, out = _views(hdr_ptr)
+    hdr, st, geo, scal, heights, path, out, work = _views(hdr_ptr)
     _, c_rate, c_clear = point_values(nb.carray(x, n), hdr[I_NC], hdr[I_NPER], hdr[I_NFA],
-                                      geo, scal, heights, path, out, st)
+                                      geo, scal, heights, path, out, st, work)
     point_constraints(out, st, hdr[I_NGROUPS], c_rate, c_clear, nb.carray(result, m))
 
 

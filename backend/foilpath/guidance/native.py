@@ -86,7 +86,8 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
            n_per: int, n_fa: int, geo: np.ndarray, scal: np.ndarray, heights: np.ndarray,
            path: np.ndarray, out: np.ndarray, rate_limit: float, ftol_abs: float,
            ftol_rel: float, max_evals: int, max_time_s: float, n_groups: int = 0,
-           state: np.ndarray | None = None, con_tol: float = 1e-9):
+           state: np.ndarray | None = None, con_tol: float = 1e-9,
+           work: np.ndarray | None = None):
     """One COBYLA attempt (``LN_COBYLA``) on the planner's cost and constraints.
 
     Parameters
@@ -115,6 +116,12 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
         A fresh ``cost.new_state`` array to run the attempt in (read it afterwards for
         the counters); one is made when omitted.  Its rate limit and absolute stop are
         set from ``rate_limit`` and ``ftol_abs``.
+    con_tol : float
+        NLopt's tolerance on each constraint.
+    work : ndarray, optional
+        The kernel's scratch (float64, ``cost.work_size(nc, n_per, n_fa)`` entries, zeros
+        or reused: it keeps the fine grid's Bernstein weights between attempts); one is
+        made when omitted.
 
     Returns
     -------
@@ -150,6 +157,12 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
                 or not st.flags.c_contiguous):
             raise ValueError(f"state must be a float64 array of {K.state_size(nx)} entries")
         st[K.ST_RATE_LIMIT], st[K.ST_FTOL_ABS] = rate_limit, ftol_abs
+    if work is None:
+        work = np.zeros(K.work_size(nc, n_per, n_fa))
+    elif (work.shape != (K.work_size(nc, n_per, n_fa),) or work.dtype != np.float64
+          or not work.flags.c_contiguous):
+        raise ValueError(f"work must be a float64 array of {K.work_size(nc, n_per, n_fa)} "
+                         "entries")
     hdr = np.zeros(K.N_HDR, dtype=np.int64)
     hdr[K.I_NC], hdr[K.I_NPER], hdr[K.I_NFA], hdr[K.I_NX] = nc, n_per, n_fa, nx
     hdr[K.I_HROWS], hdr[K.I_HCOLS] = arrays[2].shape
@@ -158,8 +171,9 @@ def cobyla(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, step: np.ndarray, *, 
     if out.size < K.OUT_SIZE + n_groups or (n_groups and n_groups != nc * K.RATE_GROUPS):
         raise ValueError(f"n_groups must be 0 or {nc * K.RATE_GROUPS}, with out long enough")
     m = n_groups + 1 if n_groups else 2
-    for slot, a in zip((K.I_GEO, K.I_SCAL, K.I_HEIGHTS, K.I_PATH, K.I_OUT, K.I_STATE),
-                       (arrays[0], arrays[1], arrays[2], path, out, st), strict=True):
+    for slot, a in zip((K.I_GEO, K.I_SCAL, K.I_HEIGHTS, K.I_PATH, K.I_OUT, K.I_STATE,
+                        K.I_WORK),
+                       (arrays[0], arrays[1], arrays[2], path, out, st, work), strict=True):
         hdr[slot] = a.ctypes.data
     x = np.array(x0, dtype=np.float64)
     lo = np.ascontiguousarray(lb, dtype=np.float64)

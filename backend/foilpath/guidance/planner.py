@@ -81,6 +81,7 @@ class _Evaluator:
         self.path = np.zeros((K.path_rows(nc, self.n_per, N_FINAL_APPROACH), 5))
         self.n_groups = nc * K.RATE_GROUPS if cfg.grouped_rate_constraints else 0
         self.out = np.zeros(K.OUT_SIZE + nc * K.RATE_GROUPS)
+        self.work = np.zeros(K.work_size(nc, self.n_per, N_FINAL_APPROACH))  # kernel scratch
         hf = prob.terrain
         prm = prob.params
         self.geo = np.array([prob.start, prob.course_unit, prob.fap, prob.downwind_unit,
@@ -114,13 +115,13 @@ class _Evaluator:
         """Kernel outputs at ``x``; ``headings`` also fills the path's heading column."""
         self.scal[K.S_HEADINGS] = 1.0 if headings else 0.0
         K.evaluate_packed(x, self.nc, self.n_per, N_FINAL_APPROACH, self.geo, self.scal,
-                          self.heights, self.path, self.out)
+                          self.heights, self.path, self.out, self.work)
         self.scal[K.S_HEADINGS] = 0.0
         return self.out
 
     def _values(self, x):
         return K.point_values(x, self.nc, self.n_per, N_FINAL_APPROACH, self.geo, self.scal,
-                              self.heights, self.path, self.out, self.state)
+                              self.heights, self.path, self.out, self.state, self.work)
 
     def objective(self, x, grad):
         cost = self._values(x)[0]
@@ -189,7 +190,8 @@ def _attempt(prob: PlanningProblem, tier: str, nc: int, x0: np.ndarray, time_lef
             x0, lb, ub, step, nc=nc, n_per=ev.n_per, n_fa=N_FINAL_APPROACH, geo=ev.geo,
             scal=ev.scal, heights=ev.heights, path=ev.path, out=ev.out,
             rate_limit=ev.rate_limit, ftol_abs=cfg.ftol_abs_m, ftol_rel=cfg.ftol_rel,
-            max_evals=cap, max_time_s=max_time, n_groups=ev.n_groups, state=ev.state)
+            max_evals=cap, max_time_s=max_time, n_groups=ev.n_groups, state=ev.state,
+            work=ev.work)
         if code < 0:  # roundoff-limited, invalid arguments, out of memory
             code = nlopt.FAILURE
     else:
