@@ -172,10 +172,11 @@ def _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t):
 @nb.njit(cache=True)
 def work_size(nc, n_per, n_fa):
     """Length of the ``work`` scratch of :func:`evaluate_chain` (float64): the fine grid
-    size, five tables of the fine grid (τ_k and its four Bernstein weights), four per
-    call (arc length, air velocity, time step), then two per path row
-    (:func:`path_rows`)."""
-    return 1 + 9 * FINE_FACTOR * n_per + 2 * (nc * (n_per - 1) + n_fa)
+    size, 13 tables of the fine grid (τ_k and its four Bernstein weights, kept between
+    calls; arc length, points, and per segment length, air velocity, time step and
+    flyable), then 7 of the path rows (:func:`path_rows`: points, then per segment the
+    same five)."""
+    return 1 + 13 * FINE_FACTOR * n_per + 7 * (nc * (n_per - 1) + n_fa)
 
 
 @nb.njit(cache=True)
@@ -191,6 +192,39 @@ def _fine_table(work, n_fine):
         work[1 + 3 * n_fine + k] = b2
         work[1 + 4 * n_fine + k] = b3
     work[0] = n_fine
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _segments(q_n, q_e, m, w_n, w_e, v_air, seg_o, an_o, ae_o, dt_o, ok_o):
+    """Length, air velocity and time step of segments j → j+1 of the points (q_n, q_e),
+    j < m: :func:`_air_velocity` and ``seg / V_g`` (V_g = 0.1 m/s where the course
+    cannot be flown, ``ok_o[j] = 0``), written branch-free so that the compiler can
+    vectorise the loop.  The selects keep, lane by lane, what the branches of
+    ``_air_velocity`` return; a lane's discarded side may divide by zero or take the
+    root of a negative number (hence numpy's error model), and the caller discards
+    the lanes of segments too short to have a direction."""
+    for j in range(m):
+        dn = q_n[j + 1] - q_n[j]
+        de = q_e[j + 1] - q_e[j]
+        seg = math.sqrt(dn * dn + de * de)
+        gn = dn / seg
+        ge = de / seg
+        w_par = w_n * gn + w_e * ge
+        w_perp = -w_n * ge + w_e * gn
+        cross_ok = not (abs(w_perp) >= v_air)
+        vg = math.sqrt(v_air * v_air - w_perp * w_perp) + w_par
+        ok = cross_ok and vg > 1e-6
+        seg_o[j] = seg
+        an_o[j] = vg * gn - w_n if cross_ok else v_air * gn
+        ae_o[j] = vg * ge - w_e if cross_ok else v_air * ge
+        dt_o[j] = seg / (vg if ok else 0.1)
+        ok_o[j] = 1.0 if ok else 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _col(work, offset, c, n):
+    """Table ``c`` (length ``n``) of the scratch tables that start at ``work[offset]``."""
+    return work[offset + c * n:offset + (c + 1) * n]
 
 
 @nb.njit(cache=True, inline="always")
@@ -337,15 +371,28 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         raise ValueError("work is shorter than work_size(nc, n_per, n_fa)")
     if work[0] != n_fine:
         _fine_table(work, n_fine)
-    tau_fine = work[1:1 + n_fine]  # the fine parameters τ_k = k / (n_fine − 1)
-    b0_f = work[1 + n_fine:1 + 2 * n_fine]  # their Bernstein weights (_bern)
-    b1_f = work[1 + 2 * n_fine:1 + 3 * n_fine]
-    b2_f = work[1 + 3 * n_fine:1 + 4 * n_fine]
-    b3_f = work[1 + 4 * n_fine:1 + 5 * n_fine]
-    s_fine = work[1 + 5 * n_fine:1 + 6 * n_fine]
-    fa_n = work[1 + 6 * n_fine:1 + 7 * n_fine]  # air velocity and time step of fine segments
-    fa_e = work[1 + 7 * n_fine:1 + 8 * n_fine]
-    fdt = work[1 + 8 * n_fine:1 + 9 * n_fine]
+    n_rows = nc * (n_per - 1) + n_fa
+    o_r = 1 + 13 * n_fine  # the per-row tables follow the 13 of the fine grid
+    tau_fine = _col(work, 1, 0, n_fine)  # the fine parameters τ_k = k / (n_fine − 1)
+    b0_f = _col(work, 1, 1, n_fine)  # their Bernstein weights
+    b1_f = _col(work, 1, 2, n_fine)
+    b2_f = _col(work, 1, 3, n_fine)
+    b3_f = _col(work, 1, 4, n_fine)
+    s_fine = _col(work, 1, 5, n_fine)  # arc length at τ_k
+    q_n = _col(work, 1, 6, n_fine)  # the fine points
+    q_e = _col(work, 1, 7, n_fine)
+    seg_f = _col(work, 1, 8, n_fine)  # fine segment k → k+1 (_segments)
+    fa_n = _col(work, 1, 9, n_fine)
+    fa_e = _col(work, 1, 10, n_fine)
+    fdt = _col(work, 1, 11, n_fine)
+    fok = _col(work, 1, 12, n_fine)
+    r_n = _col(work, o_r, 0, n_rows)  # the path's (north, east), contiguous
+    r_e = _col(work, o_r, 1, n_rows)
+    seg_r = _col(work, o_r, 2, n_rows)  # path segment k → k+1 (_segments)
+    air_n = _col(work, o_r, 3, n_rows)
+    air_e = _col(work, o_r, 4, n_rows)
+    dt_r = _col(work, o_r, 5, n_rows)
+    ok_r = _col(work, o_r, 6, n_rows)
     row = 0
     w_n = wind[0]
     w_e = wind[1]
@@ -379,34 +426,24 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         c2n, c2e = p3n - d_b * t3n, p3e - d_b * t3e
         c3n, c3e = p3n, p3e
         p0n, p0e, t0n, t0e = p3n, p3e, t3n, t3e
-        # arc-length table and each fine segment's air velocity and time step; the yaw
-        # rates follow in a second pass (the segments do not depend on each other)
-        pn = b0_f[0] * c0n + b1_f[0] * c1n + b2_f[0] * c2n + b3_f[0] * c3n
-        pe = b0_f[0] * c0e + b1_f[0] * c1e + b2_f[0] * c2e + b3_f[0] * c3e
+        # the fine points, each fine segment's length, air velocity and time step (the
+        # segments are independent: _segments can vectorise), the arc-length table, and
+        # the yaw rates from one segment to the next
+        for k in range(n_fine):
+            q_n[k] = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
+            q_e[k] = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
+        _segments(q_n, q_e, n_fine - 1, w_n, w_e, v_air, seg_f, fa_n, fa_e, fdt, fok)
         s_fine[0] = 0.0
         for k in range(1, n_fine):
-            qn = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
-            qe = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
-            seg = _norm(qn - pn, qe - pe)
+            seg = seg_f[k - 1]
             s_fine[k] = s_fine[k - 1] + seg
-            if seg > 1e-9:
-                an_k, ae_k, vg_k, ok_k = _air_velocity((qn - pn) / seg, (qe - pe) / seg, w_n,
-                                                       w_e, v_air)
-                if not ok_k:
-                    wind_bad += 1.0
-                    vg_k = 0.1
-                fa_n[k] = an_k
-                fa_e[k] = ae_k
-                fdt[k] = seg / vg_k  # ≥ 0
-            else:
-                fdt[k] = -1.0  # no segment: no yaw rate, the previous air velocity holds
-            pn, pe = qn, qe
-        for k in range(1, n_fine):
-            dt_k = fdt[k]
-            if dt_k < 0.0:
-                continue
-            an_k = fa_n[k]
-            ae_k = fa_e[k]
+            if not seg > 1e-9:
+                continue  # no direction: no yaw rate, the previous air velocity holds
+            if fok[k - 1] == 0.0:
+                wind_bad += 1.0
+            an_k = fa_n[k - 1]
+            ae_k = fa_e[k - 1]
+            dt_k = fdt[k - 1]
             dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
             half = 0.5 * (dt_k + f_dt)
             if dpsi > 1e-12:
@@ -438,27 +475,30 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             qn, qe = _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t)
             path[row, COL_N] = qn
             path[row, COL_E] = qe
+            r_n[row] = qn
+            r_e[row] = qe
             row += 1
     n_curve_rows = row
     # straight final approach FAP -> target (FAP row already present)
     for j in range(1, n_fa):
         f = j / (n_fa - 1.0)
-        path[row, COL_N] = fap[0] + f * (target[0] - fap[0])
-        path[row, COL_E] = fap[1] + f * (target[1] - fap[1])
+        qn = fap[0] + f * (target[0] - fap[0])
+        qe = fap[1] + f * (target[1] - fap[1])
+        path[row, COL_N] = qn
+        path[row, COL_E] = qe
+        r_n[row] = qn
+        r_e[row] = qe
         row += 1
     n_rows = row
 
     # air velocity and time step per segment (the heading is its direction)
-    air_n = work[1 + 9 * n_fine:1 + 9 * n_fine + n_rows]
-    air_e = work[1 + 9 * n_fine + n_rows:1 + 9 * n_fine + 2 * n_rows]
     t_acc = 0.0
     path[0, COL_T] = 0.0
     fa_an = v_air * math.cos(fa_heading)
     fa_ae = v_air * math.sin(fa_heading)
+    _segments(r_n, r_e, n_rows - 1, w_n, w_e, v_air, seg_r, air_n, air_e, dt_r, ok_r)
     for k in range(n_rows - 1):
-        dn = path[k + 1, COL_N] - path[k, COL_N]
-        de = path[k + 1, COL_E] - path[k, COL_E]
-        seg = _norm(dn, de)
+        seg = seg_r[k]
         if k >= n_curve_rows - 1:
             an, ae = fa_an, fa_ae
             dt = seg / fa_speed
@@ -469,11 +509,10 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                 an, ae = v_air * course_unit[0], v_air * course_unit[1]
             dt = 0.0
         else:
-            an, ae, vg, ok = _air_velocity(dn / seg, de / seg, w_n, w_e, v_air)
-            if not ok:
+            an, ae = air_n[k], air_e[k]
+            if ok_r[k] == 0.0:
                 wind_bad += 1.0
-                vg = 0.1
-            dt = seg / vg
+            dt = dt_r[k]
         air_n[k] = an
         air_e[k] = ae
         t_acc += dt
