@@ -177,7 +177,7 @@ def kernel() -> None:
                 ev = P._Evaluator(prob, p.n_curves)
                 x = _decision_vector(np.asarray(p.control_points))
                 args = (x, ev.nc, ev.n_per, P.N_FINAL_APPROACH, ev.geo, ev.scal, ev.heights,
-                        ev.path, ev.out)
+                        ev.path, ev.out, ev.work)
                 n = 2000
                 t0 = time.perf_counter()
                 for _ in range(n):
