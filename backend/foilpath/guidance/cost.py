@@ -114,13 +114,27 @@ def wind_triangle(gn, ge, w_n, w_e, v_air):
 @nb.njit(cache=True, inline="always")
 def _angle_between(an, ae, bn, be, v_air):
     """|angle| (rad) between two air velocities of magnitude ``v_air``: 2 asin(c / 2V)
-    with c the chord; its series x + x³/24 + 3x⁵/640 (x = c/V, error < 2e-7 rad for
-    x < 0.3) avoids the arcsine on the small steps of the fine grid."""
-    x = _norm(an - bn, ae - be) / v_air
+    with c the chord (:func:`_chord_angle` of x = c/V)."""
+    return _chord_angle(_norm(an - bn, ae - be) / v_air)
+
+
+@nb.njit(cache=True, inline="always")
+def _chord_angle(x):
+    """2 asin(x / 2), x the chord between two air velocities over their magnitude; its
+    series x + x³/24 + 3x⁵/640 (error < 2e-7 rad for x < 0.3) avoids the arcsine on
+    the small steps of the fine grid."""
     if x < 0.3:
         x2 = x * x
         return x * (1.0 + x2 * (1.0 / 24.0 + x2 * (3.0 / 640.0)))
     return 2.0 * math.asin(min(0.5 * x, 1.0))
+
+
+@nb.njit(cache=True)
+def _chords(a_n, a_e, m, v_air, x_o):
+    """x_o[j] = |a_j − a_(j−1)| / v_air for 1 ≤ j < m (the argument of
+    :func:`_chord_angle` between successive air velocities; a loop to vectorise)."""
+    for j in range(1, m):
+        x_o[j] = _norm(a_n[j] - a_n[j - 1], a_e[j] - a_e[j - 1]) / v_air
 
 
 @nb.njit(cache=True)
@@ -172,11 +186,11 @@ def _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t):
 @nb.njit(cache=True)
 def work_size(nc, n_per, n_fa):
     """Length of the ``work`` scratch of :func:`evaluate_chain` (float64): the fine grid
-    size, 13 tables of the fine grid (τ_k and its four Bernstein weights, kept between
-    calls; arc length, points, and per segment length, air velocity, time step and
-    flyable), then 7 of the path rows (:func:`path_rows`: points, then per segment the
-    same five)."""
-    return 1 + 13 * FINE_FACTOR * n_per + 7 * (nc * (n_per - 1) + n_fa)
+    size, 14 tables of the fine grid (τ_k and its four Bernstein weights, kept between
+    calls; arc length, points, and per segment length, air velocity, time step,
+    flyable and the chord to the previous segment's air velocity), then 8 of the path
+    rows (:func:`path_rows`: points, then per segment the same six)."""
+    return 1 + 14 * FINE_FACTOR * n_per + 8 * (nc * (n_per - 1) + n_fa)
 
 
 @nb.njit(cache=True)
@@ -372,7 +386,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     if work[0] != n_fine:
         _fine_table(work, n_fine)
     n_rows = nc * (n_per - 1) + n_fa
-    o_r = 1 + 13 * n_fine  # the per-row tables follow the 13 of the fine grid
+    o_r = 1 + 14 * n_fine  # the per-row tables follow the 14 of the fine grid
     tau_fine = _col(work, 1, 0, n_fine)  # the fine parameters τ_k = k / (n_fine − 1)
     b0_f = _col(work, 1, 1, n_fine)  # their Bernstein weights
     b1_f = _col(work, 1, 2, n_fine)
@@ -386,6 +400,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     fa_e = _col(work, 1, 10, n_fine)
     fdt = _col(work, 1, 11, n_fine)
     fok = _col(work, 1, 12, n_fine)
+    fx = _col(work, 1, 13, n_fine)  # chord from segment k−1's air velocity to k's (_chords)
     r_n = _col(work, o_r, 0, n_rows)  # the path's (north, east), contiguous
     r_e = _col(work, o_r, 1, n_rows)
     seg_r = _col(work, o_r, 2, n_rows)  # path segment k → k+1 (_segments)
@@ -393,6 +408,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     air_e = _col(work, o_r, 4, n_rows)
     dt_r = _col(work, o_r, 5, n_rows)
     ok_r = _col(work, o_r, 6, n_rows)
+    x_r = _col(work, o_r, 7, n_rows)  # chord from row k−1's air velocity to k's (_chords)
     row = 0
     w_n = wind[0]
     w_e = wind[1]
@@ -433,7 +449,9 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             q_n[k] = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
             q_e[k] = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
         _segments(q_n, q_e, n_fine - 1, w_n, w_e, v_air, seg_f, fa_n, fa_e, fdt, fok)
+        _chords(fa_n, fa_e, n_fine - 1, v_air, fx)
         s_fine[0] = 0.0
+        j_prev = -2  # the segment (k − 1) whose air velocity is (f_an, f_ae), if any
         for k in range(1, n_fine):
             seg = seg_f[k - 1]
             s_fine[k] = s_fine[k - 1] + seg
@@ -444,7 +462,11 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             an_k = fa_n[k - 1]
             ae_k = fa_e[k - 1]
             dt_k = fdt[k - 1]
-            dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
+            if j_prev == k - 2:  # the previous segment: its chord is in the table
+                dpsi = _chord_angle(fx[k - 1])
+            else:
+                dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
+            j_prev = k - 1
             half = 0.5 * (dt_k + f_dt)
             if dpsi > 1e-12:
                 rate = dpsi / half if half > 1e-12 else 1e3
@@ -519,6 +541,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         path[k + 1, COL_T] = t_acc
     air_n[n_rows - 1] = fa_an
     air_e[n_rows - 1] = fa_ae
+    _chords(air_n, air_e, n_rows - 1, v_air, x_r)
     if headings:
         for k in range(n_rows - 1):
             path[k, COL_PSI] = math.atan2(air_e[k], air_n[k])
@@ -555,7 +578,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             if grouped and rate > out[OUT_SIZE]:
                 out[OUT_SIZE] = rate
         else:
-            dpsi = _angle_between(air_n[k], air_e[k], air_n[k - 1], air_e[k - 1], v_air)
+            dpsi = _chord_angle(x_r[k])  # _angle_between(air k, air k − 1)
             dt_half = 0.5 * (dt_prev_ss + dt_k)
             if dt_half > 1e-9:
                 rate = dpsi / dt_half
