@@ -114,13 +114,27 @@ def wind_triangle(gn, ge, w_n, w_e, v_air):
 @nb.njit(cache=True, inline="always")
 def _angle_between(an, ae, bn, be, v_air):
     """|angle| (rad) between two air velocities of magnitude ``v_air``: 2 asin(c / 2V)
-    with c the chord; its series x + x³/24 + 3x⁵/640 (x = c/V, error < 2e-7 rad for
-    x < 0.3) avoids the arcsine on the small steps of the fine grid."""
-    x = _norm(an - bn, ae - be) / v_air
+    with c the chord (:func:`_chord_angle` of x = c/V)."""
+    return _chord_angle(_norm(an - bn, ae - be) / v_air)
+
+
+@nb.njit(cache=True, inline="always")
+def _chord_angle(x):
+    """2 asin(x / 2), x the chord between two air velocities over their magnitude; its
+    series x + x³/24 + 3x⁵/640 (error < 2e-7 rad for x < 0.3) avoids the arcsine on
+    the small steps of the fine grid."""
     if x < 0.3:
         x2 = x * x
         return x * (1.0 + x2 * (1.0 / 24.0 + x2 * (3.0 / 640.0)))
     return 2.0 * math.asin(min(0.5 * x, 1.0))
+
+
+@nb.njit(cache=True)
+def _chords(a_n, a_e, m, v_air, x_o):
+    """x_o[j] = |a_j − a_(j−1)| / v_air for 1 ≤ j < m (the argument of
+    :func:`_chord_angle` between successive air velocities; a loop to vectorise)."""
+    for j in range(1, m):
+        x_o[j] = _norm(a_n[j] - a_n[j - 1], a_e[j] - a_e[j - 1]) / v_air
 
 
 @nb.njit(cache=True)
@@ -151,16 +165,92 @@ def _control_points(x, nc, sn, se, cun, cue, fn, fe, dwn, dwe):
     return cps
 
 
-@nb.njit(cache=True)
-def _bez(cp, i, t):
+@nb.njit(cache=True, inline="always")
+def _bern(t):
+    """The cubic Bernstein weights (s³, 3s²t, 3st², t³) at ``t``, s = 1 − t.  The fine
+    grid's table (:func:`_fine_table`) and every other point of a curve (:func:`_bez_c`)
+    take them from here, so the weights of a τ are the same bits either way."""
     s = 1.0 - t
-    b0 = s * s * s
-    b1 = 3.0 * s * s * t
-    b2 = 3.0 * s * t * t
-    b3 = t * t * t
-    n = b0 * cp[i, 0, 0] + b1 * cp[i, 1, 0] + b2 * cp[i, 2, 0] + b3 * cp[i, 3, 0]
-    e = b0 * cp[i, 0, 1] + b1 * cp[i, 1, 1] + b2 * cp[i, 2, 1] + b3 * cp[i, 3, 1]
+    return s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t
+
+
+@nb.njit(cache=True, inline="always")
+def _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t):
+    """The point at ``t`` of the cubic with control points (c0n, c0e) … (c3n, c3e), m."""
+    b0, b1, b2, b3 = _bern(t)
+    n = b0 * c0n + b1 * c1n + b2 * c2n + b3 * c3n
+    e = b0 * c0e + b1 * c1e + b2 * c2e + b3 * c3e
     return n, e
+
+
+@nb.njit(cache=True)
+def work_size(nc, n_per, n_fa):
+    """Length of the ``work`` scratch of :func:`evaluate_chain` (float64): the fine grid
+    size, 14 tables of the fine grid (τ_k and its four Bernstein weights, kept between
+    calls; arc length, points, and per segment length, air velocity, time step,
+    flyable and the chord to the previous segment's air velocity), then 8 of the path
+    rows (:func:`path_rows`: points, then per segment the same six)."""
+    return 1 + 14 * FINE_FACTOR * n_per + 8 * (nc * (n_per - 1) + n_fa)
+
+
+@nb.njit(cache=True)
+def _fine_table(work, n_fine):
+    """Fill ``work``'s fine-grid tables: τ_k = k / (n_fine − 1) and the Bernstein
+    weights of each (:func:`_bern`); ``work[0] = n_fine``."""
+    for k in range(n_fine):
+        t = k / (n_fine - 1.0)
+        b0, b1, b2, b3 = _bern(t)
+        work[1 + k] = t
+        work[1 + n_fine + k] = b0
+        work[1 + 2 * n_fine + k] = b1
+        work[1 + 3 * n_fine + k] = b2
+        work[1 + 4 * n_fine + k] = b3
+    work[0] = n_fine
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _segments(q_n, q_e, m, w_n, w_e, v_air, seg_o, an_o, ae_o, dt_o, ok_o):
+    """Length, air velocity and time step of segments j → j+1 of the points (q_n, q_e),
+    j < m: :func:`_air_velocity` and ``seg / V_g`` (V_g = 0.1 m/s where the course
+    cannot be flown, ``ok_o[j] = 0``), written branch-free so that the compiler can
+    vectorise the loop.  The selects keep, lane by lane, what the branches of
+    ``_air_velocity`` return; a lane's discarded side may divide by zero or take the
+    root of a negative number (hence numpy's error model), and the caller discards
+    the lanes of segments too short to have a direction."""
+    for j in range(m):
+        dn = q_n[j + 1] - q_n[j]
+        de = q_e[j + 1] - q_e[j]
+        seg = math.sqrt(dn * dn + de * de)
+        gn = dn / seg
+        ge = de / seg
+        w_par = w_n * gn + w_e * ge
+        w_perp = -w_n * ge + w_e * gn
+        cross_ok = not (abs(w_perp) >= v_air)
+        vg = math.sqrt(v_air * v_air - w_perp * w_perp) + w_par
+        ok = cross_ok and vg > 1e-6
+        seg_o[j] = seg
+        an_o[j] = vg * gn - w_n if cross_ok else v_air * gn
+        ae_o[j] = vg * ge - w_e if cross_ok else v_air * ge
+        dt_o[j] = seg / (vg if ok else 0.1)
+        ok_o[j] = 1.0 if ok else 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _col(work, offset, c, n):
+    """Table ``c`` (length ``n``) of the scratch tables that start at ``work[offset]``."""
+    return work[offset + c * n:offset + (c + 1) * n]
+
+
+@nb.njit(cache=True, inline="always")
+def _group(k, n):
+    """min(k · RATE_GROUPS // n, RATE_GROUPS − 1) for 0 ≤ k, 0 < n, without an integer
+    division: the largest g < RATE_GROUPS with g · n ≤ k · RATE_GROUPS."""
+    g = 0
+    m = k * RATE_GROUPS
+    for q in range(1, RATE_GROUPS):
+        if m >= q * n:
+            g = q
+    return g
 
 
 @nb.njit(cache=True)
@@ -185,17 +275,18 @@ start, when it is farther), m; the excess joins the clearance constraint
 
 
 @nb.njit(cache=True)
-def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out):
+def evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out, work=None):
     """:func:`evaluate_chain` with its arguments packed in two arrays (one cheap dispatch
     per evaluation from the optimiser's callback): ``geo`` (6, 2) rows G_*, ``scal``
-    (N_SCAL,) entries S_*."""
+    (N_SCAL,) entries S_*; ``work`` its scratch (optional, see :func:`work_size`)."""
     cost = evaluate_chain(x, nc, n_per, geo[G_START], geo[G_COURSE], geo[G_FAP],
                           geo[G_DOWN], geo[G_TARGET], geo[G_WIND], scal[S_V], scal[S_VZ],
                           scal[S_KYR], scal[S_Z0], scal[S_PSI0], scal[S_FA_SPEED],
                           scal[S_FA_HEADING], n_fa, heights, scal[S_HN0], scal[S_HE0],
                           scal[S_HDN], scal[S_HDE], scal[S_BUFFER], scal[S_ZR], scal[S_KM],
                           scal[S_KCP], path, out, scal[S_HEADINGS] > 0.0, scal[S_TURN] > 0.0,
-                          scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP])
+                          scal[S_VH1], scal[S_VH2], scal[S_VZ1], scal[S_VZ2], scal[S_RATE_CAP],
+                          work)
     if scal[S_DOWN_MAX] > 0.0:
         b = downwind_bound_margin(nc, n_per, geo, scal, path)
         if b < out[OUT_MIN_MARGIN]:
@@ -232,7 +323,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                    v_air, v_z, k_yr, z0, psi0, fa_speed, fa_heading, n_fa,
                    heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r, k_m, k_cp, path, out,
                    headings=True, turn_polar=False, vh1=0.0, vh2=0.0, vz1=0.0, vz2=0.0,
-                   rate_cap=1.0):
+                   rate_cap=1.0, work=None):
     """Evaluate one candidate chain (Eqs. 6-11); fills ``path`` and ``out``.
 
     Parameters
@@ -277,17 +368,47 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
         The turn polar's a1, a2 (m/rad, m s/rad²) of V_h(ψ̇) and b1, b2 of V_z(ψ̇).
     rate_cap : float
         |ψ̇| at which the polar is clipped, rad/s.
+    work : ndarray (work_size(nc, n_per, n_fa),), optional
+        Scratch (float64, zeros or reused from an earlier call): the fine grid's
+        Bernstein weights, kept between calls (rebuilt when ``work[0]`` is not the fine
+        grid's size), and the per-call tables.  Allocated when omitted.
 
     Returns
     -------
     float
         The cost J_B (Eq. 9 for one curve, Eq. 11 for several).
     """
-    cps = _control_points(x, nc, start[0], start[1], course_unit[0], course_unit[1],
-                          fap[0], fap[1], downwind_unit[0], downwind_unit[1])
     n_fine = FINE_FACTOR * n_per
-    s_fine = np.empty(n_fine)
-    tau_fine = np.empty(n_fine)
+    if work is None:
+        work = np.zeros(work_size(nc, n_per, n_fa))
+    elif work.shape[0] < work_size(nc, n_per, n_fa):
+        raise ValueError("work is shorter than work_size(nc, n_per, n_fa)")
+    if work[0] != n_fine:
+        _fine_table(work, n_fine)
+    n_rows = nc * (n_per - 1) + n_fa
+    o_r = 1 + 14 * n_fine  # the per-row tables follow the 14 of the fine grid
+    tau_fine = _col(work, 1, 0, n_fine)  # the fine parameters τ_k = k / (n_fine − 1)
+    b0_f = _col(work, 1, 1, n_fine)  # their Bernstein weights
+    b1_f = _col(work, 1, 2, n_fine)
+    b2_f = _col(work, 1, 3, n_fine)
+    b3_f = _col(work, 1, 4, n_fine)
+    s_fine = _col(work, 1, 5, n_fine)  # arc length at τ_k
+    q_n = _col(work, 1, 6, n_fine)  # the fine points
+    q_e = _col(work, 1, 7, n_fine)
+    seg_f = _col(work, 1, 8, n_fine)  # fine segment k → k+1 (_segments)
+    fa_n = _col(work, 1, 9, n_fine)
+    fa_e = _col(work, 1, 10, n_fine)
+    fdt = _col(work, 1, 11, n_fine)
+    fok = _col(work, 1, 12, n_fine)
+    fx = _col(work, 1, 13, n_fine)  # chord from segment k−1's air velocity to k's (_chords)
+    r_n = _col(work, o_r, 0, n_rows)  # the path's (north, east), contiguous
+    r_e = _col(work, o_r, 1, n_rows)
+    seg_r = _col(work, o_r, 2, n_rows)  # path segment k → k+1 (_segments)
+    air_n = _col(work, o_r, 3, n_rows)
+    air_e = _col(work, o_r, 4, n_rows)
+    dt_r = _col(work, o_r, 5, n_rows)
+    ok_r = _col(work, o_r, 6, n_rows)
+    x_r = _col(work, o_r, 7, n_rows)  # chord from row k−1's air velocity to k's (_chords)
     row = 0
     w_n = wind[0]
     w_e = wind[1]
@@ -302,39 +423,62 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     f_an = v_air * math.cos(psi0)  # air velocity of the previous fine segment
     f_ae = v_air * math.sin(psi0)
     f_dt = 0.0
+    # control points of curve i (those of _control_points, computed in the same way)
+    p0n, p0e, t0n, t0e = start[0], start[1], course_unit[0], course_unit[1]
     for i in range(nc):
-        # arc-length table
-        pn, pe = _bez(cps, i, 0.0)
+        if i < nc - 1:
+            base = 2 * nc + 3 * i
+            p3n = x[base]
+            p3e = x[base + 1]
+            t3n = math.cos(x[base + 2])
+            t3e = math.sin(x[base + 2])
+        else:
+            p3n, p3e = fap[0], fap[1]
+            t3n, t3e = -downwind_unit[0], -downwind_unit[1]
+        d_a = x[2 * i]
+        d_b = x[2 * i + 1]
+        c0n, c0e = p0n, p0e
+        c1n, c1e = p0n + d_a * t0n, p0e + d_a * t0e
+        c2n, c2e = p3n - d_b * t3n, p3e - d_b * t3e
+        c3n, c3e = p3n, p3e
+        p0n, p0e, t0n, t0e = p3n, p3e, t3n, t3e
+        # the fine points, each fine segment's length, air velocity and time step (the
+        # segments are independent: _segments can vectorise), the arc-length table, and
+        # the yaw rates from one segment to the next
+        for k in range(n_fine):
+            q_n[k] = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
+            q_e[k] = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
+        _segments(q_n, q_e, n_fine - 1, w_n, w_e, v_air, seg_f, fa_n, fa_e, fdt, fok)
+        _chords(fa_n, fa_e, n_fine - 1, v_air, fx)
         s_fine[0] = 0.0
-        tau_fine[0] = 0.0
+        j_prev = -2  # the segment (k − 1) whose air velocity is (f_an, f_ae), if any
         for k in range(1, n_fine):
-            t = k / (n_fine - 1.0)
-            qn, qe = _bez(cps, i, t)
-            seg = _norm(qn - pn, qe - pe)
+            seg = seg_f[k - 1]
             s_fine[k] = s_fine[k - 1] + seg
-            tau_fine[k] = t
-            if seg > 1e-9:
-                an_k, ae_k, vg_k, ok_k = _air_velocity((qn - pn) / seg, (qe - pe) / seg, w_n,
-                                                       w_e, v_air)
-                if not ok_k:
-                    wind_bad += 1.0
-                    vg_k = 0.1
-                dt_k = seg / vg_k
+            if not seg > 1e-9:
+                continue  # no direction: no yaw rate, the previous air velocity holds
+            if fok[k - 1] == 0.0:
+                wind_bad += 1.0
+            an_k = fa_n[k - 1]
+            ae_k = fa_e[k - 1]
+            dt_k = fdt[k - 1]
+            if j_prev == k - 2:  # the previous segment: its chord is in the table
+                dpsi = _chord_angle(fx[k - 1])
+            else:
                 dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
-                half = 0.5 * (dt_k + f_dt)
-                if dpsi > 1e-12:
-                    rate = dpsi / half if half > 1e-12 else 1e3
-                    if rate > fine_rate:
-                        fine_rate = rate
-                    if grouped:
-                        g = OUT_SIZE + i * RATE_GROUPS + min(k * RATE_GROUPS // n_fine,
-                                                             RATE_GROUPS - 1)
-                        if rate > out[g]:
-                            out[g] = rate
-                f_an = an_k
-                f_ae = ae_k
-                f_dt = dt_k
-            pn, pe = qn, qe
+            j_prev = k - 1
+            half = 0.5 * (dt_k + f_dt)
+            if dpsi > 1e-12:
+                rate = dpsi / half if half > 1e-12 else 1e3
+                if rate > fine_rate:
+                    fine_rate = rate
+                if grouped:
+                    g = OUT_SIZE + i * RATE_GROUPS + _group(k, n_fine)
+                    if rate > out[g]:
+                        out[g] = rate
+            f_an = an_k
+            f_ae = ae_k
+            f_dt = dt_k
         total = s_fine[n_fine - 1]
         j0 = 0 if i == 0 else 1
         kk = 0
@@ -350,30 +494,33 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             if f > 1.0:
                 f = 1.0
             t = tau_fine[kk] + f * (tau_fine[kk + 1] - tau_fine[kk])
-            qn, qe = _bez(cps, i, t)
+            qn, qe = _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t)
             path[row, COL_N] = qn
             path[row, COL_E] = qe
+            r_n[row] = qn
+            r_e[row] = qe
             row += 1
     n_curve_rows = row
     # straight final approach FAP -> target (FAP row already present)
     for j in range(1, n_fa):
         f = j / (n_fa - 1.0)
-        path[row, COL_N] = fap[0] + f * (target[0] - fap[0])
-        path[row, COL_E] = fap[1] + f * (target[1] - fap[1])
+        qn = fap[0] + f * (target[0] - fap[0])
+        qe = fap[1] + f * (target[1] - fap[1])
+        path[row, COL_N] = qn
+        path[row, COL_E] = qe
+        r_n[row] = qn
+        r_e[row] = qe
         row += 1
     n_rows = row
 
     # air velocity and time step per segment (the heading is its direction)
-    air_n = np.empty(n_rows)
-    air_e = np.empty(n_rows)
     t_acc = 0.0
     path[0, COL_T] = 0.0
     fa_an = v_air * math.cos(fa_heading)
     fa_ae = v_air * math.sin(fa_heading)
+    _segments(r_n, r_e, n_rows - 1, w_n, w_e, v_air, seg_r, air_n, air_e, dt_r, ok_r)
     for k in range(n_rows - 1):
-        dn = path[k + 1, COL_N] - path[k, COL_N]
-        de = path[k + 1, COL_E] - path[k, COL_E]
-        seg = _norm(dn, de)
+        seg = seg_r[k]
         if k >= n_curve_rows - 1:
             an, ae = fa_an, fa_ae
             dt = seg / fa_speed
@@ -384,17 +531,17 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
                 an, ae = v_air * course_unit[0], v_air * course_unit[1]
             dt = 0.0
         else:
-            an, ae, vg, ok = _air_velocity(dn / seg, de / seg, w_n, w_e, v_air)
-            if not ok:
+            an, ae = air_n[k], air_e[k]
+            if ok_r[k] == 0.0:
                 wind_bad += 1.0
-                vg = 0.1
-            dt = seg / vg
+            dt = dt_r[k]
         air_n[k] = an
         air_e[k] = ae
         t_acc += dt
         path[k + 1, COL_T] = t_acc
     air_n[n_rows - 1] = fa_an
     air_e[n_rows - 1] = fa_ae
+    _chords(air_n, air_e, n_rows - 1, v_air, x_r)
     if headings:
         for k in range(n_rows - 1):
             path[k, COL_PSI] = math.atan2(air_e[k], air_n[k])
@@ -410,7 +557,13 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     t_ss_k = 0.0  # constant-airspeed time of row k (path[k, COL_T] before any rewrite)
     dt_prev_ss = 0.0
     t_turn = 0.0
+    ci = 0  # curve of row k, k // (n_per - 1) (below the final approach)
+    kl = -1  # row k's index in curve ci, k - ci (n_per - 1)
     for k in range(n_rows - 1):
+        kl += 1
+        if kl == n_per - 1:
+            kl = 0
+            ci += 1
         t_ss_next = path[k + 1, COL_T]
         dt_k = t_ss_next - t_ss_k
         turn = 0.0
@@ -425,7 +578,7 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             if grouped and rate > out[OUT_SIZE]:
                 out[OUT_SIZE] = rate
         else:
-            dpsi = _angle_between(air_n[k], air_e[k], air_n[k - 1], air_e[k - 1], v_air)
+            dpsi = _chord_angle(x_r[k])  # _angle_between(air k, air k − 1)
             dt_half = 0.5 * (dt_prev_ss + dt_k)
             if dt_half > 1e-9:
                 rate = dpsi / dt_half
@@ -436,12 +589,10 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
             if rate > max_rate:
                 max_rate = rate
             if grouped:
-                ci = min(k // (n_per - 1), nc - 1)
                 if k >= n_curve_rows - 1:
                     g = OUT_SIZE + nc * RATE_GROUPS - 1
                 else:
-                    g = OUT_SIZE + ci * RATE_GROUPS + min(
-                        (k - ci * (n_per - 1)) * RATE_GROUPS // (n_per - 1), RATE_GROUPS - 1)
+                    g = OUT_SIZE + ci * RATE_GROUPS + _group(kl, n_per - 1)
                 if rate > out[g]:
                     out[g] = rate
             turn = dpsi
@@ -515,8 +666,9 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
 # The callbacks receive one pointer: an int64 array ``hdr`` with sizes and the
 # addresses of the arrays they work on.
 I_NC, I_NPER, I_NFA, I_NX, I_HROWS, I_HCOLS, I_PROWS = range(7)
-I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE, I_NGROUPS = range(7, 14)
-N_HDR = 14
+I_GEO, I_SCAL, I_HEIGHTS, I_PATH, I_OUT, I_STATE, I_NGROUPS, I_WORK = range(7, 15)
+N_HDR = 15
+"""``hdr[I_WORK]``: the address of the kernel's ``work`` scratch (:func:`work_size`)."""
 # ``state`` (float64): counters, flags and the best point, written by the callbacks
 ST_EVALS, ST_BEST_COST, ST_HAVE_BEST, ST_ABS, ST_FTOL_ABS, ST_RATE_LIMIT, ST_HAS_LAST = range(7)
 ST_LAST_VALS = 7  # 3 values: cost, c_rate, c_clear
@@ -554,14 +706,15 @@ def new_state(nx: int, rate_limit: float, ftol_abs: float) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st):
+def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st, work=None):
     """What the optimiser's callbacks need at ``x``: (cost, c_rate, c_clear).
 
     The kernel runs once per distinct point (NLopt's COBYLA asks for the objective and
     then the constraints at the same x; the last point is kept in ``st``), the evaluation
     count and the best feasible point are kept in ``st``, and ``st[ST_ABS]`` is set once a
     feasible point misses by less than ``st[ST_FTOL_ABS]``.  Both optimiser routes (the
-    compiled callbacks below and the Python wrapper in the planner) call this.
+    compiled callbacks below and the Python wrapper in the planner) call this; ``work``
+    is the kernel's scratch (:func:`evaluate_chain`).
     """
     n = x.shape[0]
     same = st[ST_HAS_LAST] > 0.0
@@ -572,7 +725,7 @@ def point_values(x, nc, n_per, n_fa, geo, scal, heights, path, out, st):
                 break
     if same:
         return st[ST_LAST_VALS], st[ST_LAST_VALS + 1], st[ST_LAST_VALS + 2]
-    evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out)
+    evaluate_packed(x, nc, n_per, n_fa, geo, scal, heights, path, out, work)
     st[ST_EVALS] += 1.0
     if (scal[S_DOWN_MAX] > 0.0
             and downwind_bound_margin(nc, n_per, geo, scal, path) <= out[OUT_MIN_MARGIN]):
@@ -622,7 +775,8 @@ def _views(hdr_ptr):
     heights = nb.carray(_f64_ptr(hdr[I_HEIGHTS]), (hdr[I_HROWS], hdr[I_HCOLS]))
     path = nb.carray(_f64_ptr(hdr[I_PATH]), (hdr[I_PROWS], 5))
     out = nb.carray(_f64_ptr(hdr[I_OUT]), OUT_SIZE + hdr[I_NGROUPS])
-    return hdr, st, geo, scal, heights, path, out
+    work = nb.carray(_f64_ptr(hdr[I_WORK]), work_size(hdr[I_NC], hdr[I_NPER], hdr[I_NFA]))
+    return hdr, st, geo, scal, heights, path, out, work
 
 
 _OBJ_SIG = types.float64(types.uint32, types.CPointer(types.float64),
@@ -634,9 +788,9 @@ _CON_SIG = types.void(types.uint32, types.CPointer(types.float64), types.uint32,
 
 @nb.cfunc(_OBJ_SIG, cache=True)
 def objective_cfunc(n, x, grad, hdr_ptr):
-    hdr, st, geo, scal, heights, path, out = _views(hdr_ptr)
+    hdr, st, geo, scal, heights, path, out, work = _views(hdr_ptr)
     cost, _, _ = point_values(nb.carray(x, n), hdr[I_NC], hdr[I_NPER], hdr[I_NFA], geo, scal,
-                              heights, path, out, st)
+                              heights, path, out, st, work)
     if st[ST_ABS] > 0.0:
         return STOP_SIGNAL
     return cost
@@ -644,9 +798,9 @@ def objective_cfunc(n, x, grad, hdr_ptr):
 
 @nb.cfunc(_CON_SIG, cache=True)
 def constraints_cfunc(m, result, n, x, grad, hdr_ptr):
-    hdr, st, geo, scal, heights, path, out = _views(hdr_ptr)
+    hdr, st, geo, scal, heights, path, out, work = _views(hdr_ptr)
     _, c_rate, c_clear = point_values(nb.carray(x, n), hdr[I_NC], hdr[I_NPER], hdr[I_NFA],
-                                      geo, scal, heights, path, out, st)
+                                      geo, scal, heights, path, out, st, work)
     point_constraints(out, st, hdr[I_NGROUPS], c_rate, c_clear, nb.carray(result, m))
 
 
