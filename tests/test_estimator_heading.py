@@ -217,3 +217,99 @@ def test_closed_loop_sensed_flight_reads_the_heading_estimate_not_the_truth():
                        h["wind_est_east_mps"] - h["wind_true_east_mps"])
         rms[kind] = math.sqrt(np.mean(err ** 2))
     assert rms["gnss-heading"] < 1.9 and rms["gnss-heading"] < 0.9 * rms["gnss-ls"], rms
+
+
+class _StraightNumpyFilter(HeadingWindEstimator):
+    """The filter written as straightforward numpy (the form before issue 30's per-step
+    cost work): the reference the shipped filter must match bit for bit."""
+
+    def _predict_to(self, t, va):
+        if self._x is not None and t > self._t_kf:
+            d = t - self._t_kf
+            q = self.process_intensity(va) * d
+            qk = self.airspeed_scale_walk ** 2 * d if self.airspeed_scale_sigma > 0.0 else 0.0
+            self._p = self._p + np.diag([q, q, 0.0, qk])
+            self._t_kf = t
+
+    def observe(self, t, v_ground_ne, yaw_rad, airspeed_mps=None, sideslip_rad=0.0):
+        if t < self._t_last + self.sample_period_s - 1e-9:
+            return
+        self._t_last = t
+        self._est = None
+        va = self.airspeed_mps if airspeed_mps is None else float(airspeed_mps)
+        vn, ve = float(v_ground_ne[0]), float(v_ground_ne[1])
+        psi = float(yaw_rad) + float(sideslip_rad)
+        self._predict_to(t, va)
+        z = np.array([vn, ve])
+        if self._x is None:
+            r = self.measurement_covariance(va, psi)
+            self._x = np.array([vn - va * math.cos(psi), ve - va * math.sin(psi), 0.0, 1.0])
+            self._p = np.diag([0.0, 0.0, math.radians(self.heading_bias_sigma_deg) ** 2,
+                               self.airspeed_scale_sigma ** 2])
+            self._p[:2, :2] = r + self.gust_sigma_mps ** 2 * np.eye(2)
+            self._t_kf = t
+            return
+        x = self._x
+        a = psi - x[2]
+        c, s_ = math.cos(a), math.sin(a)
+        kva = x[3] * va
+        hx = np.array([x[0] + kva * c, x[1] + kva * s_])
+        hm = np.array([[1.0, 0.0, kva * s_, va * c], [0.0, 1.0, -kva * c, va * s_]])
+        r = self.measurement_covariance(kva, a)
+        nu = z - hx
+        pm = self._p
+        s = hm @ pm @ hm.T + r
+        d2 = float(nu @ np.linalg.solve(s, nu))
+        if self.innovation_gate > 0.0 and d2 > self.innovation_gate ** 2:
+            self._n_rej += 1
+            self.rejected += 1
+            if self._n_rej < self.max_rejected:
+                return
+            pm = pm.copy()
+            pm[:2, :2] += np.outer(nu, nu)
+            s = hm @ pm @ hm.T + r
+        self._n_rej = 0
+        k = np.linalg.solve(s, hm @ pm).T
+        self._x = x + k @ nu
+        ik = np.eye(4) - k @ hm
+        self._p = ik @ pm @ ik.T + k @ r @ k.T
+
+
+@pytest.mark.parametrize("scale_sigma", [0.0, 0.05])
+def test_filter_is_bit_identical_to_the_straightforward_numpy_form(scale_sigma):
+    """Issue 30: the per-sample arithmetic on floats (and the bare LAPACK solve) gives
+    the same state and covariance, bit for bit, as the numpy form over 1500 samples of a
+    gusty racetrack with turns, outliers (the gate and its forced takes) and a varying
+    airspeed and sideslip; the estimate is cached until the next sample."""
+    kw = dict(velocity_noise_mps=0.05, heading_sigma_deg=1.0, bias_gate_deg=0.0,
+              airspeed_scale_sigma=scale_sigma, max_rejected=3)
+    fast, ref = HeadingWindEstimator(V_A, **kw), _StraightNumpyFilter(V_A, **kw)
+    rng = np.random.default_rng(30)
+    w = np.array([3.0, -2.0])
+    n_taken = 0
+    for i in range(15000):  # 50 Hz calls, 5 Hz samples
+        t = 0.02 * i
+        w = w + 0.05 * rng.standard_normal(2)
+        psi = heading_profile(t) + math.radians(4.0) * rng.standard_normal()
+        va = V_A * (1.0 + 0.05 * rng.standard_normal())
+        vg = w + va * np.array([math.cos(psi), math.sin(psi)]) + 0.05 * rng.standard_normal(2)
+        if rng.random() < 0.01:
+            vg = vg + 8.0 * rng.standard_normal(2)  # an outlier
+        beta = 0.05 * rng.standard_normal()
+        assert fast.accepts_sample(t) == ref.accepts_sample(t)
+        n_taken += fast.accepts_sample(t)
+        for e in (fast, ref):
+            e.observe(t, (vg[0], vg[1]), psi - beta, va, beta)
+        assert np.array_equal(fast._x, ref._x) and np.array_equal(fast._p, ref._p)
+        e1, e2 = fast.estimate(), fast.estimate()
+        assert e1 is e2 and e1 == ref.estimate()
+    assert n_taken == 1500 and fast.rejected == ref.rejected > 0
+
+
+def test_accepts_sample_is_the_decimation_gate():
+    est = HeadingWindEstimator(V_A)
+    assert est.accepts_sample(0.0)
+    est.observe(0.0, (8.0, 1.0), 0.1)
+    assert not est.accepts_sample(0.1) and not est.fallback.accepts_sample(0.1)
+    assert est.accepts_sample(0.2 - 5e-10) and est.fallback.accepts_sample(0.2)
+    assert MovingAverageEstimator(None, noise_fraction=0.0).accepts_sample(0.0)

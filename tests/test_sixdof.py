@@ -321,3 +321,12 @@ def test_actuator_full_travel_takes_one_over_rate():
     assert np.all(br[:, 0] == 0.0)
     assert sd.brake_mix(0.0, 1.0) == (0.5, 1.0)
     assert sd.brake_mix(0.8, 0.2) == pytest.approx((0.5, -0.6))
+
+
+def test_ned_velocity_tuple_is_bit_identical_to_ned_velocity():
+    """The closed loop's per-step float form gives ned_velocity's values bit for bit."""
+    rng = np.random.default_rng(7)
+    xs = rng.normal(size=(5000, 12)) * np.array([100, 100, 100, 1, 0.5, 7, 10, 3, 3,
+                                                 1, 1, 1])
+    for x in xs:
+        assert sd.ned_velocity_tuple(x) == tuple(sd.ned_velocity(x).tolist())

@@ -75,6 +75,12 @@ class WindEstimator(abc.ABC):
         rad).  Estimators of the true wind ignore it."""
         return None
 
+    def accepts_sample(self, t: float) -> bool:
+        """False when :meth:`observe` at time ``t`` (s) would ignore the sample for its
+        time alone (decimation): the caller may then skip the call and the work of its
+        arguments.  True here (every sample is looked at)."""
+        return True
+
     @property
     def uses_navigation(self) -> bool:
         """True when the estimate comes from :meth:`observe`, not from the true wind."""
@@ -301,6 +307,10 @@ class GnssWindEstimator(WindEstimator):
 
     def update(self, t: float, true_wind_ne: tuple[float, float], dt: float) -> None:
         """Ignored: this estimator never sees the true wind."""
+
+    def accepts_sample(self, t: float) -> bool:
+        """False when ``t`` is within ``sample_period_s`` of the previous sample kept."""
+        return t >= self._t_last + self.sample_period_s - 1e-9
 
     def observe(self, t: float, v_ground_ne: tuple[float, float], yaw_rad: float,
                 airspeed_mps: float | None = None, sideslip_rad: float = 0.0) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from .estimator import GnssWindEstimator, WindEstimate, WindEstimator
 
@@ -29,6 +30,23 @@ class _NoFit(GnssWindEstimator):
 
 
 _NO_FIT = _NoFit()
+
+_EYE4 = np.eye(4)
+_EYE4.flags.writeable = False
+_SOLVE1 = _umath_linalg.solve1
+_SOLVE = _umath_linalg.solve
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for a float (2, 2) ``a`` and a float (2,) or (2, n)
+    ``b``: the same LAPACK gufunc (bit-identical values) without the wrapper's checks and
+    error-state context (≈ 6 µs a call, two or three calls per sample and filter); a
+    result that is not finite (a singular ``a``, or non-finite inputs) is computed again
+    by ``np.linalg.solve``, which raises its LinAlgError on a singular ``a`` as before."""
+    r = (_SOLVE1 if b.ndim == 1 else _SOLVE)(a, b, signature="dd->d")
+    if not math.isfinite(r.sum()):
+        return np.linalg.solve(a, b)
+    return r
 
 
 class HeadingWindEstimator(WindEstimator):
@@ -176,6 +194,14 @@ class HeadingWindEstimator(WindEstimator):
             airspeed_scale_walk=airspeed_scale_walk, sideslip_sigma_deg=sideslip_sigma_deg)
         self._x: np.ndarray | None = None  # (w_n, w_e, b rad, k)
         self._p = np.zeros((4, 4))
+        self._dq = np.zeros((4, 4))  # the prediction's diag(q, q, 0, q_k), reused
+        self._est: WindEstimate | None = None  # estimate() until the next sample
+        # measurement_covariance's constants (the same values, computed once)
+        self._sv2 = max(self.velocity_noise_mps ** 2, 1e-8)
+        self._s_psi2 = math.radians(self.heading_sigma_deg) ** 2 + \
+            math.radians(self.sideslip_sigma_deg) ** 2
+        self._sa2 = self.airspeed_sigma_mps ** 2
+        self._gate2 = self.innovation_gate ** 2
         self._t_kf = math.nan  # time of the filter's state
         self._t_last = -math.inf
         self._n_rej = 0
@@ -220,6 +246,14 @@ class HeadingWindEstimator(WindEstimator):
         return (sv2 * np.eye(2) + airspeed_mps ** 2 * s_psi2 * np.outer(tv, tv)
                 + self.airspeed_sigma_mps ** 2 * np.outer(u, u))
 
+    def _r_entries(self, airspeed_mps: float, c: float, s: float) -> tuple:
+        """:meth:`measurement_covariance`'s entries (r00, r01, r11) for the course with
+        cosine ``c`` and sine ``s``: the same operations in the same order, on floats."""
+        sv2, a2, b2 = self._sv2, airspeed_mps ** 2 * self._s_psi2, self._sa2
+        return (sv2 * 1.0 + a2 * (-s * -s) + b2 * (c * c),
+                sv2 * 0.0 + a2 * (-s * c) + b2 * (c * s),
+                sv2 * 1.0 + a2 * (c * c) + b2 * (s * s))
+
     def covariance(self) -> np.ndarray:
         """The filter's covariance P of (w_n, w_e, b, k) (m²/s², rad², 1); a copy (zeros
         before the first sample)."""
@@ -228,12 +262,19 @@ class HeadingWindEstimator(WindEstimator):
     def update(self, t: float, true_wind_ne: tuple[float, float], dt: float) -> None:
         """Ignored: this estimator never sees the true wind."""
 
+    def accepts_sample(self, t: float) -> bool:
+        """False when ``t`` is within ``sample_period_s`` of the previous sample taken."""
+        return t >= self._t_last + self.sample_period_s - 1e-9
+
     def _predict_to(self, t: float, va: float) -> None:
         if self._x is not None and t > self._t_kf:
             d = t - self._t_kf
             q = self.process_intensity(va) * d
             qk = self.airspeed_scale_walk ** 2 * d if self.airspeed_scale_sigma > 0.0 else 0.0
-            self._p = self._p + np.diag([q, q, 0.0, qk])
+            dq = self._dq  # P + diag(q, q, 0, q_k), elementwise, in place (P is ours)
+            dq[0, 0] = dq[1, 1] = q
+            dq[3, 3] = qk
+            np.add(self._p, dq, out=self._p)
             self._t_kf = t
 
     def observe(self, t: float, v_ground_ne: tuple[float, float], yaw_rad: float,
@@ -244,6 +285,7 @@ class HeadingWindEstimator(WindEstimator):
         if t < self._t_last + self.sample_period_s - 1e-9:
             return
         self._t_last = t
+        self._est = None
         va = self.airspeed_mps if airspeed_mps is None or not math.isfinite(airspeed_mps) \
             else float(airspeed_mps)
         vn, ve = float(v_ground_ne[0]), float(v_ground_ne[1])
@@ -259,7 +301,6 @@ class HeadingWindEstimator(WindEstimator):
             return  # GNSS dropout: the covariance grows, the estimate holds
         if not (self.heading_usable and math.isfinite(psi)):
             return
-        z = np.array([vn, ve])
         if self._x is None:
             r = self.measurement_covariance(va, psi)
             self._x = np.array([vn - va * math.cos(psi), ve - va * math.sin(psi), 0.0, 1.0])
@@ -268,29 +309,35 @@ class HeadingWindEstimator(WindEstimator):
             self._p[:2, :2] = r + self.gust_sigma_mps ** 2 * np.eye(2)
             self._t_kf = t
             return
+        # the update on floats where numpy's values are exact elementwise operations;
+        # the matrix products and solves stay numpy's (BLAS/LAPACK have their own
+        # summation order): bit-identical to the straightforward numpy form
         x = self._x
-        a = psi - x[2]
+        x0, x1, x2, x3 = x.tolist()
+        a = psi - x2
         c, s_ = math.cos(a), math.sin(a)
-        kva = x[3] * va
-        hx = np.array([x[0] + kva * c, x[1] + kva * s_])
+        kva = x3 * va
         hm = np.array([[1.0, 0.0, kva * s_, va * c], [0.0, 1.0, -kva * c, va * s_]])
-        r = self.measurement_covariance(kva, a)
-        nu = z - hx
+        r00, r01, r11 = self._r_entries(kva, c, s_)
+        r = np.array([[r00, r01], [r01, r11]])
+        nu = np.array([vn - (x0 + kva * c), ve - (x1 + kva * s_)])
         pm = self._p
-        s = hm @ pm @ hm.T + r
-        d2 = float(nu @ np.linalg.solve(s, nu))
-        if self.innovation_gate > 0.0 and d2 > self.innovation_gate ** 2:
+        hp = hm @ pm
+        s = hp @ hm.T + r
+        d2 = float(nu @ _solve(s, nu))
+        if self.innovation_gate > 0.0 and d2 > self._gate2:
             self._n_rej += 1
             self.rejected += 1
             if self._n_rej < self.max_rejected:
                 return
             pm = pm.copy()  # a real change: take it, with its uncertainty on the wind
             pm[:2, :2] += np.outer(nu, nu)
-            s = hm @ pm @ hm.T + r
+            hp = hm @ pm
+            s = hp @ hm.T + r
         self._n_rej = 0
-        k = np.linalg.solve(s, hm @ pm).T  # K = P⁻ Hᵀ S⁻¹ (S, P⁻ symmetric)
+        k = _solve(s, hp).T  # K = P⁻ Hᵀ S⁻¹ (S, P⁻ symmetric)
         self._x = x + k @ nu
-        ik = np.eye(4) - k @ hm
+        ik = _EYE4 - k @ hm
         self._p = ik @ pm @ ik.T + k @ r @ k.T  # Joseph form
 
     def _check_bias(self, t, v_ground_ne, yaw_rad, airspeed_mps, sideslip_rad) -> None:
@@ -314,11 +361,17 @@ class HeadingWindEstimator(WindEstimator):
         return self._detector.heading_bias_deg
 
     def estimate(self) -> WindEstimate:
+        e = self._est
+        if e is not None:  # nothing changed since the last sample taken
+            return e
         self.using_fallback = (not self.heading_usable or self.heading_biased
                                or self._x is None)
         if self.using_fallback:
-            return self.fallback.estimate()
-        return WindEstimate(float(self._x[0]), float(self._x[1]))
+            e = self.fallback.estimate()
+        else:
+            e = WindEstimate(float(self._x[0]), float(self._x[1]))
+        self._est = e
+        return e
 
     def to_json(self) -> dict:
         fb = self.fallback.to_json()

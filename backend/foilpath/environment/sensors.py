@@ -223,6 +223,15 @@ class NavSensors:
         self._next_mag = 0.0
         self._mag = math.nan
         self._course = math.nan
+        # per-step constants (the same values the expressions below computed each step)
+        self._fix_period = 1.0 / g.rate_hz
+        sq = math.sqrt(self._fix_period)
+        self._pwalk = g.position_bias_walk_m_per_sqrt_s * sq
+        self._vwalk = g.velocity_bias_walk_mps_per_sqrt_s * sq
+        self._baro_period = 1.0 / b.rate_hz
+        self._mag_period = 1.0 / h.rate_hz
+        self._hdg_noise = math.radians(h.noise_deg)
+        self._magnetometer = h.source == "magnetometer"
 
     def update(self, t: float, north_m: float, east_m: float, altitude_m: float,
                v_north_mps: float, v_east_mps: float, yaw_rad: float) -> NavSolution:
@@ -233,48 +242,42 @@ class NavSensors:
         sensed position is that first fix's measurement extrapolated (the receiver's
         solution at hand-off is taken as known: the carrier hands it over).
         """
-        cfg = self.config
-        g = cfg.gnss
         new_fix = False
+        queue = self._queue
         if t >= self._next_fix - 1e-9:
-            period = 1.0 / g.rate_hz
-            n = north_m + self._pbias[0] + g.position_noise_m * self._g()
-            e = east_m + self._pbias[1] + g.position_noise_m * self._g()
-            vn = v_north_mps + self._vbias[0] + g.velocity_noise_mps * self._g()
-            ve = v_east_mps + self._vbias[1] + g.velocity_noise_mps * self._g()
-            sq = math.sqrt(period)
-            self._pbias[0] += g.position_bias_walk_m_per_sqrt_s * sq * self._g()
-            self._pbias[1] += g.position_bias_walk_m_per_sqrt_s * sq * self._g()
-            self._vbias[0] += g.velocity_bias_walk_mps_per_sqrt_s * sq * self._g()
-            self._vbias[1] += g.velocity_bias_walk_mps_per_sqrt_s * sq * self._g()
-            self._queue.append((t + g.latency_s, t, n, e, vn, ve))
-            self._next_fix += period
+            g, draw = self.config.gnss, self._g
+            pb, vb = self._pbias, self._vbias
+            n = north_m + pb[0] + g.position_noise_m * draw()
+            e = east_m + pb[1] + g.position_noise_m * draw()
+            vn = v_north_mps + vb[0] + g.velocity_noise_mps * draw()
+            ve = v_east_mps + vb[1] + g.velocity_noise_mps * draw()
+            pb[0] += self._pwalk * draw()
+            pb[1] += self._pwalk * draw()
+            vb[0] += self._vwalk * draw()
+            vb[1] += self._vwalk * draw()
+            queue.append((t + g.latency_s, t, n, e, vn, ve))
+            self._next_fix += self._fix_period
             if self._fix is None:  # hand-off: the first solution is known at once
-                self._fix = self._queue[0]
-        while self._queue and self._queue[0][0] <= t + 1e-9:
-            self._fix = self._queue.popleft()
+                self._fix = queue[0]
+        while queue and queue[0][0] <= t + 1e-9:
+            self._fix = queue.popleft()
             new_fix = True
         _, tm, fn, fe, fvn, fve = self._fix
         age = t - tm
         sn, se = fn + fvn * age, fe + fve * age
         if new_fix or math.isnan(self._course):
             self._course = math.atan2(fve, fvn)
-        b = cfg.baro
         if t >= self._next_baro - 1e-9:
             self._baro = altitude_m + self._baro_bias + self._baro_drift * t + \
-                b.noise_m * self._b()
-            self._next_baro += 1.0 / b.rate_hz
-        h = cfg.heading
-        if h.source == "magnetometer":
+                self.config.baro.noise_m * self._b()
+            self._next_baro += self._baro_period
+        if self._magnetometer:
             if t >= self._next_mag - 1e-9:
-                psi = yaw_rad + self._hdg_bias + math.radians(h.noise_deg) * self._h()
+                psi = yaw_rad + self._hdg_bias + self._hdg_noise * self._h()
                 self._mag = (psi + math.pi) % (2.0 * math.pi) - math.pi
-                self._next_mag += 1.0 / h.rate_hz
-            yaw = self._mag
-        else:
-            if new_fix or math.isnan(self._mag):
-                c = self._course + math.radians(h.noise_deg) * self._h()
-                self._mag = (c + math.pi) % (2.0 * math.pi) - math.pi
-            yaw = self._mag
-        return NavSolution(sn, se, self._baro, fvn, fve, yaw, tm, new_fix)
+                self._next_mag += self._mag_period
+        elif new_fix or math.isnan(self._mag):
+            c = self._course + self._hdg_noise * self._h()
+            self._mag = (c + math.pi) % (2.0 * math.pi) - math.pi
+        return NavSolution(sn, se, self._baro, fvn, fve, self._mag, tm, new_fix)
 

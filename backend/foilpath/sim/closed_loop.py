@@ -339,7 +339,7 @@ class Flight(ReplanStages, ReleaseStages):
         s.wind = w
         v_nav = vel = None
         if self.nav is not None or self.est_nav:
-            vel = sd.ned_velocity(x)
+            vel = sd.ned_velocity_tuple(x)  # floats, bit-identical to ned_velocity's
             if self.nav is not None:
                 sol = self.nav.update(s.t, n_, e_, h_, vel[0], vel[1], x[sd.X_PSI])
                 n_, e_, h_ = sol.north_m, sol.east_m, sol.altitude_m
@@ -355,7 +355,8 @@ class Flight(ReplanStages, ReleaseStages):
             s.psi_nav = x[sd.X_PSI]
         phi, theta = x[sd.X_PHI], x[sd.X_THETA]
         r_yaw = (x[sd.X_Q] * math.sin(phi) + x[sd.X_R] * math.cos(phi)) / math.cos(theta)
-        if v_nav is not None and self.est_nav:
+        # the identified airspeed and sideslip only for a sample the estimator takes
+        if v_nav is not None and self.est_nav and self.est.accepts_sample(s.t):
             if self.sideslip is not None:
                 self.est.observe(s.t, v_nav, s.psi_nav, self._identified_airspeed(r_yaw),
                                  self._identified_sideslip(r_yaw))

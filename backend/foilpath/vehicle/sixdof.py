@@ -545,3 +545,18 @@ def ned_velocity(x: np.ndarray) -> np.ndarray:
     ve = cth * sps * u + (sph * sth * sps + cph * cps) * v + (cph * sth * sps - sph * cps) * w
     vd = -sth * u + sph * cth * v + cph * cth * w
     return np.stack([vn, ve, vd], axis=-1)
+
+
+def ned_velocity_tuple(x) -> tuple[float, float, float]:
+    """:func:`ned_velocity` of one state (12,) as three floats, m/s (the per-step path of
+    the closed loop: no array temporaries).  The same operations in the same order, so
+    the values are bit-identical to :func:`ned_velocity`'s where ``math.cos``/``math.sin``
+    are numpy's (checked by tests/test_sixdof.py)."""
+    phi, th, psi = float(x[X_PHI]), float(x[X_THETA]), float(x[X_PSI])
+    u, v, w = float(x[X_U]), float(x[X_V]), float(x[X_W])
+    cph, sph, cth, sth, cps, sps = (math.cos(phi), math.sin(phi), math.cos(th), math.sin(th),
+                                    math.cos(psi), math.sin(psi))
+    vn = cth * cps * u + (sph * sth * cps - cph * sps) * v + (cph * sth * cps + sph * sps) * w
+    ve = cth * sps * u + (sph * sth * sps + cph * cps) * v + (cph * sth * sps - sph * cps) * w
+    vd = -sth * u + sph * cth * v + cph * cth * w
+    return vn, ve, vd
