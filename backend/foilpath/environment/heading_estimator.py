@@ -33,20 +33,12 @@ _NO_FIT = _NoFit()
 
 _EYE4 = np.eye(4)
 _EYE4.flags.writeable = False
+# ``np.linalg.solve``'s LAPACK gufuncs called directly (the same values, without the
+# wrapper's checks and error-state context: ≈ 6 µs a call, two per sample and filter).
+# A singular S gives a non-finite d² through them: the update then goes through
+# ``np.linalg.solve``, which raises its LinAlgError as before.
 _SOLVE1 = _umath_linalg.solve1
 _SOLVE = _umath_linalg.solve
-
-
-def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.linalg.solve(a, b)`` for a float (2, 2) ``a`` and a float (2,) or (2, n)
-    ``b``: the same LAPACK gufunc (bit-identical values) without the wrapper's checks and
-    error-state context (≈ 6 µs a call, two or three calls per sample and filter); a
-    result that is not finite (a singular ``a``, or non-finite inputs) is computed again
-    by ``np.linalg.solve``, which raises its LinAlgError on a singular ``a`` as before."""
-    r = (_SOLVE1 if b.ndim == 1 else _SOLVE)(a, b, signature="dd->d")
-    if not math.isfinite(r.sum()):
-        return np.linalg.solve(a, b)
-    return r
 
 
 class HeadingWindEstimator(WindEstimator):
@@ -324,7 +316,10 @@ class HeadingWindEstimator(WindEstimator):
         pm = self._p
         hp = hm @ pm
         s = hp @ hm.T + r
-        d2 = float(nu @ _solve(s, nu))
+        d2 = float(nu @ _SOLVE1(s, nu, signature="dd->d"))
+        checked = math.isfinite(d2)  # S is regular (or the inputs are not finite)
+        if not checked:
+            d2 = float(nu @ np.linalg.solve(s, nu))
         if self.innovation_gate > 0.0 and d2 > self._gate2:
             self._n_rej += 1
             self.rejected += 1
@@ -334,8 +329,10 @@ class HeadingWindEstimator(WindEstimator):
             pm[:2, :2] += np.outer(nu, nu)
             hp = hm @ pm
             s = hp @ hm.T + r
+            checked = False  # a new S
         self._n_rej = 0
-        k = _solve(s, hp).T  # K = P⁻ Hᵀ S⁻¹ (S, P⁻ symmetric)
+        # K = P⁻ Hᵀ S⁻¹ (S, P⁻ symmetric)
+        k = (_SOLVE(s, hp, signature="dd->d") if checked else np.linalg.solve(s, hp)).T
         self._x = x + k @ nu
         ik = _EYE4 - k @ hm
         self._p = ik @ pm @ ik.T + k @ r @ k.T  # Joseph form
