@@ -5,6 +5,7 @@ Sources: Fowler & Rogers 2014 (Sec. II.B polar 24.8 ft/s forward, 13.5 ft/s down
 rigid-body and Kirchhoff apparent-mass equations written in sixdof's module docstring.
 """
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -323,10 +324,23 @@ def test_actuator_full_travel_takes_one_over_rate():
     assert sd.brake_mix(0.8, 0.2) == pytest.approx((0.5, -0.6))
 
 
-def test_ned_velocity_tuple_is_bit_identical_to_ned_velocity():
-    """The closed loop's per-step float form gives ned_velocity's values bit for bit."""
+def test_ned_velocity_tuple_is_ned_velocity():
+    """The closed loop's per-step float form gives ned_velocity's values: the same
+    operations in the same order, with ``math.cos``/``math.sin`` for numpy's.  Where the
+    two agree (this project's AVX2 machine: bit for bit) the velocities are identical;
+    where numpy dispatches its own SIMD sine and cosine (e.g. AVX-512 builds) they may
+    differ in the last bits, so across CPUs the test allows 1e-13 relative (the
+    determinism rule of docs/conventions.md: same machine, same bits)."""
     rng = np.random.default_rng(7)
     xs = rng.normal(size=(5000, 12)) * np.array([100, 100, 100, 1, 0.5, 7, 10, 3, 3,
                                                  1, 1, 1])
     for x in xs:
-        assert sd.ned_velocity_tuple(x) == tuple(sd.ned_velocity(x).tolist())
+        got = sd.ned_velocity_tuple(x)
+        want = sd.ned_velocity(x)
+        trig = np.array([x[sd.X_PHI], x[sd.X_THETA], x[sd.X_PSI]])
+        same_trig = (np.cos(trig).tolist() == [math.cos(a) for a in trig.tolist()]
+                     and np.sin(trig).tolist() == [math.sin(a) for a in trig.tolist()])
+        if same_trig:
+            assert got == tuple(want.tolist())
+        else:
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-12)

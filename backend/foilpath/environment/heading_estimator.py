@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.linalg import _umath_linalg
 
 from .estimator import GnssWindEstimator, WindEstimate, WindEstimator
 
@@ -37,8 +36,16 @@ _EYE4.flags.writeable = False
 # wrapper's checks and error-state context: ≈ 6 µs a call, two per sample and filter).
 # A singular S gives a non-finite d² through them: the update then goes through
 # ``np.linalg.solve``, which raises its LinAlgError as before.
-_SOLVE1 = _umath_linalg.solve1
-_SOLVE = _umath_linalg.solve
+try:  # numpy's private gufuncs; a numpy that moves them gets the public solve (same LAPACK)
+    from numpy.linalg import _umath_linalg
+
+    _SOLVE1 = _umath_linalg.solve1
+    _SOLVE = _umath_linalg.solve
+except (ImportError, AttributeError):  # pragma: no cover - numpy 2.4 has them
+    def _SOLVE1(a, b, signature=None):
+        return np.linalg.solve(a, b)
+
+    _SOLVE = _SOLVE1
 
 
 class HeadingWindEstimator(WindEstimator):
