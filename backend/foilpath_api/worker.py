@@ -259,6 +259,23 @@ def _without_paths(msg: str, doc: dict) -> str:
     return msg
 
 
+def _warm_flight() -> None:
+    """Compile (or load from numba's cache) the closed loop's kernels outside any time
+    budget: the plan a flight starts on (``initial_plan``) steps the plant, the simulated
+    sensors and the wind estimator through its warm-up window, and a cold numba cache
+    compiles them on first use (tens of seconds on a busy machine, past
+    ``FOILPATH_PLAN_TIMEOUT_S``).  The embedded ``paper-nominal`` sample flies the default
+    sensors and ``gnss-heading``.  A failure here only costs the first request its
+    compile time."""
+    try:
+        from foilpath.scenario import build, load_scenario
+        from foilpath.sim.closed_loop import initial_plan
+
+        initial_plan(build(load_scenario("paper-nominal")))
+    except Exception as exc:  # pragma: no cover - the sample is tested elsewhere
+        print(f"foilpath worker: the flight warm-up failed ({exc!r})", file=sys.stderr)
+
+
 def worker_main(conn, warm: bool = True) -> None:
     """Body of a worker process: warm the kernels, say ready, then serve the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers itself
@@ -266,8 +283,7 @@ def worker_main(conn, warm: bool = True) -> None:
     if warm:
         from foilpath.guidance.planner import warmup
         warmup()
-        import foilpath.scenario  # noqa: F401 - import cost outside the first request
-        import foilpath.sim.closed_loop  # noqa: F401
+        _warm_flight()
     conn.send_bytes(READY)
     while True:
         try:
