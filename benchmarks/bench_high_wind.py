@@ -16,6 +16,18 @@ high-wind approach, and "paper", Sec. II.E); on an older tree the script runs wh
 tree has (that is how the "before" figures were taken).
 
 ``HW_N`` (environment) sets the number of cases (default 40).
+
+The issue-32 §3 set (``HW_SET=issue32`` runs only it; ``HW_SET=issue13`` only the sets
+above; unset: both): wind 0.9-1.3 V_ss, hand-offs drawn as :func:`high_wind_cases` draws
+them (:func:`issue32_cases`, own seeds ``ISSUE32_SEEDS``, ``HW32_N`` drops per seed, default
+10), each flown in light and in moderate MIL-F-8785C Dryden turbulence with the sensors
+on and the ``gnss-heading`` estimator, under the default (``foilpath``) profile as the
+product flies it (``FlightSetup``'s defaults).  It prints median / p90 / max miss and the
+fraction landing within 45° of into-the-wind with 95 % bootstrap intervals (resampling
+drops, seeded generator), per intensity and pooled, then the worst drops: seed, W / V,
+intensity, miss, the farthest the vehicle went downwind of the target more than
+``LAST_S`` before touchdown (and whether the true wind then exceeded the airspeed), and
+the plan kinds flown.
 """
 
 from __future__ import annotations
@@ -30,7 +42,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from corpus import timed_flights  # noqa: E402
+from foilpath.environment.dryden import DrydenConfig
 from foilpath.environment.gusts import PaperGustConfig
+from foilpath.environment.sensors import SensorConfig
 from foilpath.environment.terrain import Heightfield
 from foilpath.environment.wind import SteadyWind
 from foilpath.guidance.plan import GuidanceState, PlannerConfig
@@ -38,16 +52,26 @@ from foilpath.sim.closed_loop import FlightSetup, simulate
 from foilpath.vehicle.reference import REFERENCE_FIT
 
 N_CASES = int(os.environ.get("HW_N", "40"))
+HW_SET = os.environ.get("HW_SET", "")
+ISSUE32_SEEDS = (3201, 3202, 3203, 3204)
+"""Corpus seeds of the issue-32 set (one hand-off draw each)."""
+ISSUE32_N = int(os.environ.get("HW32_N", "10"))
+ISSUE32_INTENSITIES = ("light", "moderate")
+LAST_S = 5.0
+"""The last seconds before touchdown in which being downwind of the target is not
+counted, s."""
+BOOT_N = 2000
 
 
-def high_wind_cases(n: int, seed: int = 1305) -> list:
-    """``n`` (state, wind (w_n, w_e)) hand-offs upwind of a target at the origin."""
+def high_wind_cases(n: int, seed: int = 1305, ratio_range=(1.05, 1.35)) -> list:
+    """``n`` (state, wind (w_n, w_e)) hand-offs upwind of a target at the origin, the
+    wind ``ratio_range`` × V_ss."""
     k = REFERENCE_FIT.kinematic
     v, vz = k.v_ss_mps, k.v_z_mps
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
-        ratio = rng.uniform(1.05, 1.35)
+        ratio = rng.uniform(*ratio_range)
         w = ratio * v
         wdir = rng.uniform(0.0, 2.0 * math.pi)  # direction the wind blows towards
         h = rng.uniform(110.0, 200.0)
@@ -96,7 +120,125 @@ def run(label: str, fs_list: list) -> dict:
     return res
 
 
+def issue32_cases(n: int, seed: int) -> list:
+    """The issue-32 §3 hand-offs: :func:`high_wind_cases` with the wind 0.9-1.3 V_ss."""
+    return high_wind_cases(n, seed, ratio_range=(0.9, 1.3))
+
+
+def issue32_setup(seed: int, i: int, state, wind, intensity: str, **kw) -> FlightSetup:
+    """Drop ``i`` of corpus seed ``seed``: Dryden ``intensity``, sensors on, the
+    ``gnss-heading`` estimator, the default profile (``kw`` overrides FlightSetup fields)."""
+    return FlightSetup(
+        name=f"hw32-{seed}-{i}-{intensity}", seed=100 * seed + i, terrain=Heightfield.flat(),
+        target_ne=(0.0, 0.0), state=state, mean_wind=SteadyWind(*wind),
+        gusts=DrydenConfig(intensity=intensity), estimator={"kind": "gnss-heading"},
+        sensors=SensorConfig(enabled=True), **kw)
+
+
+def downwind_excursion(r, wind_ne, v_ss: float) -> tuple:
+    """(farthest along the mean wind past the target more than ``LAST_S`` before
+    touchdown (m, ≤ 0: never downwind), the true along-wind wind then minus V_ss (m/s),
+    the time it first went 5 m downwind (s, NaN: never), the landing's along-wind offset
+    (m, < 0: short, upwind of the target))."""
+    h = r.histories
+    t = np.asarray(h["t_s"])
+    wm = math.hypot(*wind_ne)
+    u = (wind_ne[0] / wm, wind_ne[1] / wm)
+    along = np.asarray(h["north_m"]) * u[0] + np.asarray(h["east_m"]) * u[1]
+    keep = t <= t[-1] - LAST_S
+    if not keep.any():
+        return -math.inf, math.nan, math.nan, float(along[-1])
+    k = int(np.argmax(np.where(keep, along, -np.inf)))
+    w_al = h["wind_true_north_mps"][k] * u[0] + h["wind_true_east_mps"][k] * u[1]
+    dw = np.nonzero(keep & (along > 5.0))[0]
+    return (float(along[k]), float(w_al - v_ss), float(t[dw[0]]) if dw.size else math.nan,
+            float(along[-1]))
+
+
+def boot(x, stat, rng) -> tuple:
+    """(stat(x), 2.5 %, 97.5 % of stat over ``BOOT_N`` resamples of x)."""
+    x = np.asarray(x, dtype=float)
+    idx = rng.integers(0, x.size, size=(BOOT_N, x.size))
+    bs = np.array([stat(x[j]) for j in idx])
+    return float(stat(x)), float(np.percentile(bs, 2.5)), float(np.percentile(bs, 97.5))
+
+
+def summarise32(label: str, rows: list, seed: int = 32) -> dict:
+    """Print and return the issue-32 figures of ``rows`` with bootstrap intervals."""
+    rng = np.random.default_rng(seed)
+    miss = np.array([r["miss"] for r in rows])
+    into = np.array([r["into"] for r in rows], dtype=float)
+    out = {"n": len(rows),
+           "median": boot(miss, np.median, rng),
+           "p90": boot(miss, lambda a: np.percentile(a, 90), rng),
+           "max": boot(miss, np.max, rng),
+           "into": boot(into, np.mean, rng)}
+    f = "{:6.1f} [{:5.1f}, {:5.1f}]"
+    print(f"{label:22s} {out['n']:3d} " + " ".join(f.format(*out[k]) for k in
+                                                 ("median", "p90", "max"))
+          + " {:5.0%} [{:4.0%}, {:4.0%}]".format(*out["into"]), flush=True)
+    return out
+
+
+def run_issue32(n: int = ISSUE32_N, seeds=ISSUE32_SEEDS, worst: int = 10, **kw) -> list:
+    """Fly the issue-32 set; print the figures and the worst drops; return the rows."""
+    v = REFERENCE_FIT.kinematic.v_ss_mps
+    print(f"issue-32 set: {len(seeds)} seeds x {n} hand-offs x {ISSUE32_INTENSITIES}, wind "
+          "0.9-1.3 V_ss, Dryden MIL-F-8785C, sensors on, gnss-heading estimator, "
+          "foilpath profile, 6DOF, dt = 0.02 s")
+    rows = []
+    for seed in seeds:
+        for i, (st, w) in enumerate(issue32_cases(n, seed)):
+            for inten in ISSUE32_INTENSITIES:
+                [(r, wall)] = timed_flights([issue32_setup(seed, i, st, w, inten, **kw)])
+                dw, wex, t_dw, land = downwind_excursion(r, w, v)
+                kinds = []
+                for p in r.plans:
+                    if not kinds or kinds[-1] != str(p.plan.kind):
+                        kinds.append(str(p.plan.kind))
+                rows.append({"seed": seed, "i": i, "ratio": math.hypot(*w) / v,
+                             "intensity": inten, "miss": r.miss_distance_m,
+                             "into": bool(r.landed_into_wind),
+                             "rel": r.landing_heading_rel_wind_deg, "dw": dw, "wex": wex,
+                             "t_dw": t_dw, "land": land, "t_end": float(r.histories["t_s"][-1]),
+                             "kinds": ">".join(kinds), "wall": wall})
+    print(f"{'set':22s} {'n':>3s} {'median m [95% CI]':>20s} {'p90 m':>20s} "
+          f"{'max m':>20s} {'into wind':>18s}")
+    for inten in ISSUE32_INTENSITIES:
+        summarise32(inten, [r for r in rows if r["intensity"] == inten])
+    summarise32("pooled", rows)
+    print("target: median <= 10 m, p90 <= 30 m, max <= 60 m, >= 90 % into the wind")
+    print(f"worst {worst}: seed/i, W/V, intensity, miss m (along-wind offset, < 0 short), "
+          "|rel| deg, farthest downwind "
+          f"before the last {LAST_S:g} s (m; W_along - V then, m/s; first >5 m at t s "
+          "of t_end), plan kinds")
+    for r in sorted(rows, key=lambda r: -r["miss"])[:worst]:
+        stuck = " STUCK" if r["dw"] > 5.0 and r["wex"] > 0.0 else ""
+        print(f"  {r['seed']}/{r['i']:<2d} {r['ratio']:4.2f} {r['intensity']:8s} "
+              f"{r['miss']:6.1f} ({r['land']:+6.1f}) {abs(r['rel']):4.0f} {r['dw']:7.1f} "
+              f"({r['wex']:+5.1f}; "
+              f"{r['t_dw']:5.1f} of {r['t_end']:5.1f}){stuck} {r['kinds']}")
+    n_dw = sum(1 for r in rows if r["dw"] > 5.0 and r["wex"] > 0.0)
+    short = sum(1 for r in rows if r["miss"] > 15.0 and r["land"] < 0.0)
+    long_ = sum(1 for r in rows if r["miss"] > 15.0 and r["land"] >= 0.0)
+    print(f"misses over 15 m: {short} short (upwind of the target), {long_} past it")
+    print(f"downwind of the target by > 5 m before the last {LAST_S:g} s with the true "
+          f"along-wind above V_ss: {n_dw}/{len(rows)}; wall median "
+          f"{np.median([r['wall'] for r in rows]):.2f} s/run")
+    return rows
+
+
 def main() -> None:
+    if HW_SET not in ("", "issue13", "issue32"):
+        raise SystemExit(f"HW_SET must be '', 'issue13' or 'issue32', got {HW_SET!r}")
+    if HW_SET != "issue32":
+        run_issue13()
+    if HW_SET != "issue13":
+        run_issue32()
+
+
+def run_issue13() -> None:
+    """The issue-13 sets (steady wind, paper gusts; both high-wind modes)."""
     cases = high_wind_cases(N_CASES)
     fields = {f.name for f in dataclasses.fields(PlannerConfig)}
     modes = ["drift", "paper"] if "high_wind_mode" in fields else ["(this tree)"]
