@@ -27,12 +27,13 @@ fraction landing within 45° of into-the-wind with 95 % bootstrap intervals (res
 drops, seeded generator), per intensity and pooled, then the worst drops: seed, W / V,
 intensity, miss, the farthest the vehicle went downwind of the target more than
 ``LAST_S`` before touchdown (and whether the true wind then exceeded the airspeed), and
-the plan kinds flown.
+the plan kinds flown.  ``HW32_JSON=path`` also writes every drop's row there.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import sys
@@ -49,6 +50,7 @@ from foilpath.environment.terrain import Heightfield
 from foilpath.environment.wind import SteadyWind
 from foilpath.guidance.plan import GuidanceState, PlannerConfig
 from foilpath.sim.closed_loop import FlightSetup, simulate
+from foilpath.sim.settings import GuidanceSettings
 from foilpath.vehicle.reference import REFERENCE_FIT
 
 N_CASES = int(os.environ.get("HW_N", "40"))
@@ -89,13 +91,19 @@ def high_wind_cases(n: int, seed: int = 1305, ratio_range=(1.05, 1.35)) -> list:
     return out
 
 
-def setups(cases, gusts, estimator: dict, planner: PlannerConfig) -> list:
+def setups(cases, gusts, estimator: dict, planner: PlannerConfig,
+           turbulent_mode: str = "planner") -> list:
+    """The issue-13 flights; ``turbulent_mode``: ``ReplanSettings.turbulent_high_wind_mode``
+    ("planner": the mode asked for is flown in gusts too, as before that setting)."""
+    g = GuidanceSettings()
+    g = dataclasses.replace(g, replanning=dataclasses.replace(
+        g.replanning, turbulent_high_wind_mode=turbulent_mode))
     out = []
     for i, (st, w) in enumerate(cases):
         out.append(FlightSetup(
             name=f"hw-{i}", seed=1000 + i, terrain=Heightfield.flat(), target_ne=(0.0, 0.0),
             state=st, mean_wind=SteadyWind(*w), gusts=gusts, estimator=dict(estimator),
-            planner=planner))
+            planner=planner, guidance=g))
     return out
 
 
@@ -225,6 +233,8 @@ def run_issue32(n: int = ISSUE32_N, seeds=ISSUE32_SEEDS, worst: int = 10, **kw) 
     print(f"downwind of the target by > 5 m before the last {LAST_S:g} s with the true "
           f"along-wind above V_ss: {n_dw}/{len(rows)}; wall median "
           f"{np.median([r['wall'] for r in rows]):.2f} s/run")
+    if os.environ.get("HW32_JSON"):  # every drop, for paired before/after comparisons
+        Path(os.environ["HW32_JSON"]).write_text(json.dumps(rows, indent=1))
     return rows
 
 
@@ -258,6 +268,10 @@ def run_issue13() -> None:
                else PlannerConfig())
         for name, gusts, est in conditions:
             run(f"{mode}: {name}", setups(cases, gusts, est, cfg))
+    if "high_wind_mode" in fields:  # the default: drift, and Sec. II.E in gusts (issue 32)
+        for name, gusts, est in conditions[1:]:
+            run(f"default (Sec. II.E in gusts): {name}",
+                setups(cases, gusts, est, PlannerConfig(), "paper"))
     print("target (steady, true wind): median <= 15 m, every miss <= 40 m, every landing "
           "within 45 deg of into-wind", file=sys.stdout)
 

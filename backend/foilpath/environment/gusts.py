@@ -46,7 +46,7 @@ import numpy as np
 
 from foilpath.units import FT
 
-from .dryden import low_altitude_scales
+from .dryden import DrydenConfig, low_altitude_scales
 from .normals import NormalStream
 
 TIME_SCALES = ("fixed", "dryden")
@@ -192,3 +192,23 @@ class PaperGusts:
         else:
             self.advance(dt)
         return d_n, d_e, 0.0
+
+
+def along_wind_sigma_mps(gusts, height_agl_m: float) -> float:
+    """σ of the along-wind gust of a gust model at ``height_agl_m`` (m above the ground),
+    m/s: Dryden's σ_u(h) (MIL-F-8785C / MIL-HDBK-1797, :class:`DrydenConfig`), the
+    magnitude σ of :class:`PaperGustConfig`, 0 for None (no gusts).
+
+    Raises
+    ------
+    TypeError
+        For a gust model of another type.
+    """
+    if gusts is None:
+        return 0.0
+    if isinstance(gusts, PaperGustConfig):
+        return float(gusts.sigma_speed_mps)
+    if isinstance(gusts, DrydenConfig):
+        return float(gusts.scales(max(float(height_agl_m), 0.0)).sigma_u_mps)
+    raise TypeError(f"gusts must be DrydenConfig, PaperGustConfig or None, got "
+                    f"{type(gusts).__name__}")

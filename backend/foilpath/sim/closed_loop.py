@@ -54,6 +54,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..environment.estimator import make_estimator
+from ..environment.gusts import along_wind_sigma_mps
 from ..environment.sensors import NavSensors, SensorConfig
 from ..environment.terrain import bilinear_height
 from ..environment.wind import WindField
@@ -157,6 +158,14 @@ class Flight(ReplanStages, ReleaseStages):
         tr, self.p_arr = vehicle_trim(fs.vehicle)
         self.v_air_trim = float(tr.airspeed_mps)  # sets the Dryden time scales
         self.target = np.asarray(fs.target_ne, dtype=float)
+        # above V_ss in declared turbulence a flight from a hand-off plans by ReplanSettings.
+        # turbulent_high_wind_mode (Sec. II.E by default; issue 32 §3; not measured on
+        # flights from a release point, which keep the planner's mode)
+        self.planner_cfg = fs.planner
+        mode = self.g.replanning.turbulent_high_wind_mode
+        if (mode != "planner" and mode != fs.planner.high_wind_mode and fs.release is None
+                and along_wind_sigma_mps(fs.gusts, fs.state.altitude_m) > 0.0):
+            self.planner_cfg = dataclasses.replace(fs.planner, high_wind_mode=mode)
         self.hf_args = fs.terrain.kernel_args
         st0 = fs.state
         self.phases: list[PhaseRecord] = []
@@ -274,7 +283,7 @@ class Flight(ReplanStages, ReleaseStages):
             reserve = (self.g.glide.reserve_height_m(kin.v_ss_mps, kin.v_z_mps,
                                                      math.hypot(*w_plan))
                        if self.polar is not None else 0.0)
-            p = bezier_plan(state, self.target, w_plan, kin, fs.planner, fs.terrain,
+            p = bezier_plan(state, self.target, w_plan, kin, self.planner_cfg, fs.terrain,
                             previous=previous, quick=quick, approach_wind_ne=app,
                             reserve_m=reserve, fallback_if=fallback_if)
             if p is None:
@@ -501,6 +510,7 @@ class Flight(ReplanStages, ReleaseStages):
         if not handover_wanted(w, nav.height_m, gl, kin.v_ss_mps):
             return
         cmd = self._homing(nav)
+        w = self._homing_law_wind(nav)
         p = handover_plan(nav, cmd.heading_rad, self.target, w, self.polar, gl, kin,
                           self.fs.terrain, self.fs.planner.clearance_buffer_m,
                           self.flat_terrain)
@@ -521,11 +531,39 @@ class Flight(ReplanStages, ReleaseStages):
         w = self.est.estimate()
         return (w[0], w[1])
 
+    def _homing_law_wind(self, nav: Nav) -> tuple:
+        """The wind the homing law and its hand-over test fly in: :meth:`_homing_wind`,
+        strengthened along its direction by ``GlideSettings.homing_gust_reserve`` σ
+        × (1 − ``homing_gust_release_m`` / h)⁺ (h the sensed height above the ground) in a
+        wind of at least ``homing_gust_wind_ratio`` V_ss; σ combines the gust model's
+        along-wind σ_u at the sensed height (``environment.gusts.along_wind_sigma_mps``)
+        with the estimate's along-wind σ (the estimator's covariance, when it has one),
+        m/s."""
+        w = self._homing_wind()
+        gl = self.g.glide
+        k = gl.homing_gust_reserve
+        wm = math.hypot(w[0], w[1])
+        if k <= 0.0 or wm < max(gl.homing_gust_wind_ratio * self.fs.kinematics.v_ss_mps,
+                                1e-6):
+            return w
+        un, ue = w[0] / wm, w[1] / wm
+        var = along_wind_sigma_mps(self.fs.gusts, nav.height_m) ** 2
+        cov = getattr(self.est, "covariance", None)
+        if cov is not None:
+            p = cov()
+            var += max(float(un * un * p[0, 0] + 2.0 * un * ue * p[0, 1] + ue * ue * p[1, 1]),
+                       0.0)
+        rel = gl.homing_gust_release_m
+        add = k * math.sqrt(var) * (max(1.0 - rel / nav.height_m, 0.0) if nav.height_m > 0.0
+                                    else 0.0)
+        return (w[0] + add * un, w[1] + add * ue)
+
     def _homing(self, nav: Nav) -> HomingCommand:
         """The homing law (:func:`~foilpath.guidance.homing.homing_command`) at the
-        sensed state in the crab-filtered wind estimate."""
+        sensed state in the crab-filtered wind estimate (with the gust reserve of
+        :meth:`_homing_law_wind`)."""
         s = self.s
-        w = self._homing_wind()
+        w = self._homing_law_wind(nav)
         ok = (None if self.low_terrain else functools.partial(
             glide_landing_height, self.fs.terrain, nav.north_m, nav.east_m, nav.altitude_m,
             wind_ne=w, polar=self.polar))

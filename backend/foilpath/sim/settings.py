@@ -38,6 +38,8 @@ from ..declare import setting, settings_of
 from ..units import FT
 
 PROFILES = ("foilpath", "paper")
+TURBULENT_HIGH_WIND_MODES = ("planner", "drift", "paper")
+"""``ReplanSettings.turbulent_high_wind_mode`` values."""
 """The guidance profiles, the default first."""
 
 METHODS = ("bezier", "baseline")
@@ -113,6 +115,23 @@ class ReplanSettings:
         planning resumes (Sec. II.D ends planning on the Dubins path; a headwind gust
         that made the Eq. 12 margin negative passes, and the mean wind may bring the
         target back within reach).
+    turbulent_high_wind_mode : {"planner", "drift", "paper"}
+        What the planner does above V_ss when the flight's gust model has an along-wind
+        σ (``environment.gusts.along_wind_sigma_mps`` > 0 at the hand-off; a scenario with
+        ``gusts``) and the flight starts at a hand-off (a flight from a release point keeps
+        the planner's mode: not measured there): ``"paper"`` (default) plans by Sec. II.E
+        (``PlannerConfig.high_wind_mode = "paper"``: the Bézier planner in 0.95 V_ss, the
+        FAP moved upwind, which keeps the vehicle upwind of the target until the homing
+        approach takes over), ``"drift"`` by the drift approach, ``"planner"`` by the planner's own
+        ``high_wind_mode`` (the drift approach in both profiles but ``paper``'s).  In
+        steady wind the planner's mode is always flown.  Measured (``make bench-highwind``,
+        docs/benchmarks.md, issue 32 §3): on 80 drops at 0.9-1.3 V_ss in light and
+        moderate Dryden turbulence with sensed wind, Sec. II.E then the homing approach
+        lands at median 6.3 m, p90 26.4 m, max 61.3 m, 92 % into the wind, against 6.9 /
+        36.6 / 75.2 m, 98 % for the drift approach (in moderate turbulence a drift plan
+        runs downwind in a gust the estimate overstates, then lands short of the
+        target or is pushed past it); in steady wind the drift approach keeps 40 / 40
+        landings into the wind where Sec. II.E gives 39 / 40.
     """
 
     d_tol_m: float = setting(150 * FT, unit="m", ge=0.0, le=10_000.0, disperse=True)
@@ -133,6 +152,7 @@ class ReplanSettings:
     dubins_refresh: bool = setting(True)
     dubins_resume: bool = setting(True)
     periodic_fallback: bool = setting(True)
+    turbulent_high_wind_mode: str = setting("paper", choices=TURBULENT_HIGH_WIND_MODES)
 
 
 @dataclass(frozen=True)
@@ -309,6 +329,24 @@ class GlideSettings:
         The hand-over needs f(δ_max) ≥ −this · V_z(δ_max) (Eq. K2 of
         :mod:`foilpath.guidance.homing`): a vehicle far upwind with height to spend keeps
         its plan, whose loops spend it, until little zig-zag is left to fly.
+    homing_gust_reserve : float
+        In a wind estimate of at least ``homing_gust_wind_ratio`` V_ss (where the vehicle
+        facing the wind cannot, or hardly, advance), the homing law and its hand-over test
+        fly in the estimate strengthened along its direction by this many σ_u, the
+        along-wind gust σ of the scenario's gust model at the vehicle's height
+        (``environment.gusts.along_wind_sigma_mps``; 0 without gusts) combined with the
+        estimate's own along-wind σ when the estimator has a covariance (``gnss-heading``).
+        By Eq. K1 that is the law aiming at a point upwind of the target by
+        k σ_u t_go (t_go = h / V_z(δ)), released linearly to the target at touchdown: a
+        gust that strengthens the wind by k σ_u for the rest of the descent still lands
+        on the target instead of downwind of it.  0: off.
+    homing_gust_wind_ratio : float
+        The wind estimate, in V_ss, from which ``homing_gust_reserve`` applies.
+    homing_gust_release_m : float
+        The reserve is scaled by (1 − this / h)⁺, h the height above the ground (m): it
+        is released as the vehicle comes down to this height, where Eq. K3 starts to hold
+        the heading near into-the-wind and a vehicle left upwind could no longer run
+        downwind to the target (35 m: the top of K3's band), m.
     homing_max_height_m : float
         > 0: the hand-over only below this height above the ground, m (the Bézier plans
         fly the descent above it).  0 (default): no limit; 80 m was measured worse on
@@ -331,6 +369,9 @@ class GlideSettings:
     homing_margin: float = setting(0.25, ge=0.0, le=0.9, disperse=True)
     homing_back: float = setting(0.1, ge=0.0, le=10.0, disperse=True)
     homing_max_height_m: float = setting(0.0, unit="m", ge=0.0, le=10_000.0, disperse=True)
+    homing_gust_reserve: float = setting(0.0, ge=0.0, le=5.0, disperse=True)
+    homing_gust_wind_ratio: float = setting(0.9, ge=0.0, le=5.0, disperse=True)
+    homing_gust_release_m: float = setting(35.0, unit="m", ge=0.0, le=1000.0, disperse=True)
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
@@ -384,6 +425,10 @@ class GuidanceSettings:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if self.profile not in PROFILES:
             raise ValueError(f"profile must be one of {PROFILES}, got {self.profile!r}")
+        m = self.replanning.turbulent_high_wind_mode
+        if m not in TURBULENT_HIGH_WIND_MODES:
+            raise ValueError(f"turbulent_high_wind_mode must be one of "
+                             f"{TURBULENT_HIGH_WIND_MODES}, got {m!r}")
 
     @classmethod
     def flat_names(cls) -> tuple:
