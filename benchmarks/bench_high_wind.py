@@ -270,7 +270,7 @@ def run_issue13() -> None:
             run(f"{mode}: {name}", setups(cases, gusts, est, cfg))
     if "high_wind_mode" in fields:  # the default: drift, and Sec. II.E in gusts (issue 32)
         for name, gusts, est in conditions[1:]:
-            run(f"default (Sec. II.E in gusts): {name}",
+            run(f"default, Sec. II.E in gusts: {name}"[:54],
                 setups(cases, gusts, est, PlannerConfig(), "paper"))
     print("target (steady, true wind): median <= 15 m, every miss <= 40 m, every landing "
           "within 45 deg of into-wind", file=sys.stdout)
