@@ -15,11 +15,10 @@ from foilpath.campaign.spec import load_campaign
 from foilpath.environment.sensors import SensorConfig
 from foilpath.scenario import SCENARIO_DIR, build, embedded_scenarios, load_scenario
 
-EXEMPT = {"paper-nominal-cargo"}
-"""The one sample that keeps perfect wind knowledge: with the default sensors and
-``gnss-heading`` it lands 146 m off (the estimator's first-turn transient crosses the
-homing hand-over's threshold; docs/sensing.md "Samples fly with sensors on"), and its
-description says so."""
+EXEMPT: set = set()
+"""Samples kept on perfect wind knowledge (none: ``paper-nominal-cargo`` was, at 146 m
+with sensors, until the estimator's airspeed stopped counting a turn's brake twice;
+docs/sensing.md "Samples fly with sensors on")."""
 
 
 def _raw(name: str) -> dict:
@@ -29,10 +28,6 @@ def _raw(name: str) -> dict:
 @pytest.mark.parametrize("name", embedded_scenarios())
 def test_every_sample_flies_simulated_sensors_and_gnss_heading(name):
     raw = _raw(name)
-    if name in EXEMPT:
-        assert "sensors" not in raw and "perfect wind knowledge" in raw["description"]
-        assert "146 m" in raw["description"]  # and why
-        return
     # spelled out in the file, and exactly the documented default sensors
     assert raw["estimator"] == {"kind": "gnss-heading"}, name
     assert raw["sensors"] == {"enabled": True}, name

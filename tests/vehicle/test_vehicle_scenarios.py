@@ -230,17 +230,17 @@ def test_a_reference_campaign_dispersing_mass_needs_no_identification(monkeypatc
 # --- flights ----------------------------------------------------------------------------
 @pytest.mark.parametrize("name, vehicle, miss_m", [
     ("paper-nominal-uav", RETIRED["uav-10kg"], 6.0),
-    ("paper-nominal-cargo", RETIRED["cargo-900kg"], 3.0),
+    ("paper-nominal-cargo", RETIRED["cargo-900kg"], 9.0),
     ("paper-nominal-uav-2.2kg", "uav-2.2kg", 6.0),
     ("paper-nominal-heavy-1555kg", "heavy-1555kg", 6.0),
 ])
 def test_each_preset_lands_on_the_target(name, vehicle, miss_m):
     """The embedded sample of each preset (and the two samples that give a vehicle by its
     figures), flown closed loop on its synthesised plant with its identified kinematics,
-    lands near the target (measured: 4.45 m, 0.56 m, 2.56 m and 4.65 m).  All but the
-    cargo sample fly simulated sensors and the ``gnss-heading`` estimator (issue 32 §2;
-    0.55, 0.59 and 0.02 m with the true state and wind): their bound allows the GNSS
-    fix's error (2 m bias + 0.5 m noise per axis, docs/sensing.md)."""
+    lands near the target (measured: 3.36 m, 6.33 m, 2.47 m and 3.61 m).  They fly
+    simulated sensors and the ``gnss-heading`` estimator (issue 32 §2; 0.55, 0.56, 0.59
+    and 0.02 m with the true state and wind): the bound allows the GNSS fix's error (2 m
+    bias + 0.5 m noise per axis, docs/sensing.md) and the estimated wind."""
     sc = load_scenario(name)
     if isinstance(vehicle, str):
         assert sc.vehicle == vehicle

@@ -377,15 +377,21 @@ class Flight(ReplanStages, ReleaseStages):
     def _identified_airspeed(self, yaw_rate_rad_s: float) -> float:
         """The horizontal airspeed the identified polars give now, m/s (what a
         heading-aided wind estimator subtracts): the planner's turn polar V_h(ψ̇) at the
-        gyro's yaw rate, scaled by the brake polar's V_h(δ_s) / V_h(0) at the mean of the
-        brakes being flown when the glide control's polar is known."""
+        gyro's yaw rate, scaled by the brake polar's V_h(δ_s) / V_h(|δ_a|/2) when the
+        glide control's polar is known (δ_s the mean of the brakes flown, δ_a their
+        difference).  The turn polar is identified from turns flown with one brake down
+        (``vehicle.identify``: δ_s = |δ_a|/2), so it already holds that much symmetric
+        brake; only the brake beyond it slows the canopy further (two brakes equal: the
+        straight-flight brake polar; one brake alone: the turn polar alone)."""
         kin = self.fs.kinematics
         v = kin.turn_horizontal_speed(yaw_rate_rad_s)
         if self.polar is not None:
-            ds = 0.5 * (self.s.brakes[0] + self.s.brakes[1])
-            if ds > 0.0:
+            b_l, b_r = self.s.brakes[0], self.s.brakes[1]
+            ds = 0.5 * (b_l + b_r)
+            in_turn = 0.5 * abs(b_r - b_l)
+            if ds > in_turn:
                 ds_, vh_, _ = self.polar
-                v *= float(np.interp(ds, ds_, vh_)) / float(vh_[0])
+                v *= float(np.interp(ds, ds_, vh_)) / float(np.interp(in_turn, ds_, vh_))
         return v
 
     def _identified_sideslip(self, yaw_rate_rad_s: float) -> float:
