@@ -23,8 +23,8 @@ with the estimate's own σ), released from 35 m down, which by Eq. K1 aims at a 
 upwind of the target by k σ t_go.  Pinned: two drops (3204/4, 3202/6) that the vehicle
 without the reserve loses downwind.  Measured after the airspeed fix: 3204/4 77.4 m off,
 65 m past the target → 12.2 m with k = 1; 3202/6 29.7 m, 14 m past → 9.4 m.  Over the
-whole set the reserve is *not* the default: it turns more drops short than it saves (pooled median 6.9 →
-12.7 m, p90 36.6 → 48.6 m at k = 1), docs/benchmarks.md.
+whole set the reserve is *not* the default: it turns more drops short than it saves
+(pooled median 6.9 → 12.7 m, p90 36.6 → 48.6 m at k = 1), docs/benchmarks.md.
 """
 
 import dataclasses
