@@ -263,25 +263,38 @@ def test_energy_management_patterns_stay_inside_their_radius(pattern):
 
 
 def test_release_phases_step_at_the_multiple():
-    """``ReleaseSettings.step_multiple``: homing and energy management step at 2 × dt_s,
-    terminal guidance at dt_s.  Independent answer: the same drop stepped at dt_s all the
-    way (step_multiple 1); RK4's error is O(Δt⁴), so the hand-off point of a steady-wind
-    drop moves by far less than a metre after minutes of flight."""
+    """``ReleaseSettings.step_multiple``: homing and energy management step at 5 × dt_s
+    (0.1 s, ``MAX_RELEASE_STEP_S``), terminal guidance at dt_s.  Independent answer: the
+    same drop stepped at dt_s all the way (step_multiple 1); RK4's error is O(Δt⁴), so the
+    hand-off point of a steady-wind drop moves by far less than a metre after minutes of
+    flight (measured on waimea-canyon-release: 0.6 m after 265 s, docs/release.md)."""
     rp = ReleasePoint(-1000.0, -200.0, 1000.0, 0.0)
     one = simulate(_flat_setup(rp, LAYERS, release_settings=ReleaseSettings(step_multiple=1)))
-    two = simulate(_flat_setup(rp, LAYERS))  # the default, 2
-    assert ReleaseSettings().step_multiple == 2
+    two = simulate(_flat_setup(rp, LAYERS))  # the default, 5
+    assert ReleaseSettings().step_multiple == 5
     h1 = next(p for p in one.phases if p.phase == "terminal")
     h2 = next(p for p in two.phases if p.phase == "terminal")
     assert [p.phase for p in one.phases] == [p.phase for p in two.phases]
     assert abs(h1.start_s - h2.start_s) <= 1.0  # the exit test runs once a second
     assert math.hypot(h1.north_m - h2.north_m, h1.east_m - h2.east_m) < 2.0
-    # the time steps of the histories: 0.2 s in the release phases, 0.1 s after hand-off
-    t, ph = two.histories["t_s"], two.histories["phase"]
-    dt_hist = np.diff(t)
-    before = ph[1:] < PHASE_CODES["terminal"]
-    assert np.allclose(dt_hist[before], 10 * 0.02)
-    after = ph[:-1] >= PHASE_CODES["terminal"]
-    assert np.allclose(dt_hist[after], 5 * 0.02)
+    # the time steps of the histories: 0.1 s throughout (history_every = 5 base steps,
+    # which every release-phase step lands on)
+    t = two.histories["t_s"]
+    assert np.allclose(np.diff(t), 5 * 0.02)
     assert np.allclose(np.diff(one.histories["t_s"]), 5 * 0.02)
+    assert abs(two.histories["t_s"][-1] - one.histories["t_s"][-1]) < 1.0  # touchdown
     assert two.miss_distance_m < 30.0 and one.miss_distance_m < 30.0
+
+
+def test_release_step_is_capped_at_a_tenth_of_a_second():
+    """``release_step_multiple``: a coarse ``simulation.dt_s`` does not make the release
+    phases step coarser than ``MAX_RELEASE_STEP_S`` (0.1 s)."""
+    from foilpath.sim.release import MAX_RELEASE_STEP_S, release_step_multiple
+
+    assert MAX_RELEASE_STEP_S == 0.1
+    assert release_step_multiple(5, 0.02) == 5
+    assert release_step_multiple(10, 0.02) == 5
+    assert release_step_multiple(2, 0.02) == 2
+    assert release_step_multiple(5, 0.05) == 2
+    assert release_step_multiple(5, 0.1) == 1
+    assert release_step_multiple(5, 0.2) == 1  # never below one base step

@@ -29,9 +29,10 @@ import numpy as np
 from ..declare import setting
 from ..environment.terrain import Heightfield
 
-__all__ = ["PHASES", "PHASE_CODES", "Deployment", "ForecastError", "ReleasePoint",
-           "ReleaseSettings", "ReleaseGuide", "crab_heading", "deployment", "em_point",
-           "mean_wind_below", "perturbed_profile", "racetrack_waypoints"]
+__all__ = ["MAX_RELEASE_STEP_S", "PHASES", "PHASE_CODES", "Deployment", "ForecastError",
+           "ReleasePoint", "ReleaseSettings", "ReleaseGuide", "crab_heading", "deployment",
+           "em_point", "mean_wind_below", "perturbed_profile", "racetrack_waypoints",
+           "release_step_multiple"]
 
 PHASES = ("deployment", "homing", "energy-management", "terminal", "flare")
 """The flight phases in flight order; a phase's integer code is its index."""
@@ -74,6 +75,21 @@ class ReleasePoint:
     heading_rad: float
     aircraft_speed_mps: float = 65.0
     opening_time_s: float = 4.0
+
+
+MAX_RELEASE_STEP_S = 0.1
+"""Longest loop step of the release phases, s: ``step_multiple`` × ``dt_s`` is cut to the
+largest multiple of ``dt_s`` within it.  At 0.1 s every release-phase check (once a
+second) and every GNSS (5 Hz) and heading (10 Hz) sample falls on a step; longer steps
+were not measured."""
+
+
+def release_step_multiple(step_multiple: int, dt_s: float) -> int:
+    """The base steps per loop step in the release phases: ``step_multiple``
+    (``ReleaseSettings``), at most ``MAX_RELEASE_STEP_S`` / ``dt_s`` (``dt_s`` in s), and at
+    least 1."""
+    cap = int(math.floor(MAX_RELEASE_STEP_S / dt_s + 1e-9))
+    return max(1, min(int(step_multiple), cap))
 
 
 @dataclass(frozen=True)
@@ -123,11 +139,14 @@ class ReleaseSettings:
         ``phase_manager.py``), and terminal guidance's high-wind approach takes over.
     step_multiple : int
         During homing and energy management the loop advances the plant, the wind, the
-        sensors and the estimator by this many ``simulation.dt_s`` per step (RK4 and the
-        exact Dryden step at 2 × 0.02 s: the hand-off point of waimea-canyon-release
-        moves 0.1 m after 265 s of flight; docs/release.md, "Step size").  Terminal
-        guidance always steps at ``dt_s``.  Histories are sampled every
-        ``history_every`` base steps that a step lands on (every 0.2 s at the defaults).
+        sensors and the estimator by this many ``simulation.dt_s`` per step, but by no
+        more than :data:`MAX_RELEASE_STEP_S` (0.1 s; :func:`release_step_multiple`).
+        Measured on waimea-canyon-release in a steady wind, against the same drop
+        stepped at dt_s all the way: at 5 × 0.02 s the energy-management entry moves
+        0.06 m after 197 s of flight and the hand-off point 0.6 m after 265 s
+        (docs/release.md, "Step size").  Terminal guidance always steps at ``dt_s``.
+        Histories are sampled every ``history_every`` base steps that a step lands on
+        (every 0.1 s at the defaults).
     """
 
     opening_fall_speed_mps: float = setting(25.0, unit="m/s", gt=1.0, le=80.0, disperse=True)
@@ -142,7 +161,7 @@ class ReleaseSettings:
     terrain_margin_m: float = setting(100.0, unit="m", ge=0.0, le=2000.0)
     surplus_min_m: float = setting(25.0, unit="m", ge=0.0, le=1000.0)
     high_wind_ratio: float = setting(1.05, gt=0.1, le=5.0)
-    step_multiple: int = setting(2, ge=1, le=5)
+    step_multiple: int = setting(5, ge=1, le=10)
 
     def __post_init__(self) -> None:
         if self.try_altitude_m < self.decision_altitude_m:

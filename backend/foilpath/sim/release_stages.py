@@ -16,7 +16,8 @@ from ..guidance.plan import GuidanceState, Plan, PlanKind
 from ..vehicle import sixdof as sd
 from .glide_control import brake_commands
 from .loop_state import Nav, low_pass, lp_gain, make_controller
-from .release import PHASE_CODES, WIND_FILTER_S, HeadingHold, ReleaseGuide
+from .release import (PHASE_CODES, WIND_FILTER_S, HeadingHold, ReleaseGuide,
+                      release_step_multiple)
 from .results import EventKind, PhaseRecord, ReplanReason
 
 __all__ = ["RELEASE_MPC_DT_S", "ReleaseStages"]
@@ -43,8 +44,10 @@ class ReleaseStages:
         canopy, the deployment and first phase records (sim.release)."""
         fs, s, dep, rp = self.fs, self.s, self.deploy, self.fs.release
         t0 = s.t
-        # the release phases step at step_multiple × dt_s (from the first sample on)
-        self._step_size(fs.release_settings.step_multiple)
+        # the release phases step at step_multiple × dt_s (from the first sample on), at
+        # most MAX_RELEASE_STEP_S
+        self._step_size(release_step_multiple(fs.release_settings.step_multiple,
+                                              self.dt_base))
         self.w_first = self.wind.sample(t0, self.h0, self.v_air_trim, self.dt,
                                         height_agl_m=agl0)
         self.est.update(t0, (self.w_first.w_n, self.w_first.w_e), self.dt)

@@ -28,6 +28,11 @@ FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
 
 
+def _no_fallback(kind: str, margin_m: float) -> bool:
+    """``fallback_if`` of a planner call that flies only a Bézier plan."""
+    return False
+
+
 class ReplanStages:
     """Stage 3 of :class:`~foilpath.sim.closed_loop.Flight` and its helpers (a mixin)."""
 
@@ -121,7 +126,9 @@ class ReplanStages:
             # short of the target even on the direct turn and glide (Eq. 12): no Bézier
             # path via the FAP can be accepted, so the planner is not run
             return False
-        newp = self._solve(s.t, pred, ReplanReason.DUBINS_EXIT, None)
+        # only a Bézier plan is used: the fallback is not computed (``fallback_if``)
+        newp = self._solve(s.t, pred, ReplanReason.DUBINS_EXIT, None,
+                           fallback_if=_no_fallback)
         if newp is None or newp.kind != PlanKind.BEZIER:
             return False
         s.last_replan = s.last_plan_made = s.t
