@@ -16,8 +16,7 @@ from ..guidance.plan import GuidanceState, Plan, PlanKind
 from ..vehicle import sixdof as sd
 from .glide_control import brake_commands
 from .loop_state import Nav, low_pass, lp_gain, make_controller
-from .release import (PHASE_CODES, WIND_FILTER_S, HeadingHold, ReleaseGuide,
-                      release_step_multiple)
+from .release import PHASE_CODES, WIND_FILTER_S, HeadingHold, ReleaseGuide, release_step_multiple
 from .results import EventKind, PhaseRecord, ReplanReason
 
 __all__ = ["RELEASE_MPC_DT_S", "ReleaseStages"]
