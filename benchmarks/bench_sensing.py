@@ -16,8 +16,11 @@ Printed per arm: CEP50 / CEP90 (median and 90th percentile of the horizontal mis
 the landed runs), the into-wind share, the estimator's wind error (RMS over the flight
 against the true wind at the vehicle and against the mean wind, and at the last replan),
 the touchdown speeds (median and 90th percentile) and the wall time.  Runs are spread over
-``SENS_WORKERS`` (default 2) processes; 4 x 100 flights took 72 s on two shared cores
-(load ≈ 5), 4 x 200 took 415 s at load ≈ 7: a few minutes.
+``SENS_WORKERS`` (default 2) processes.  ``SENS_SEEDS`` ("2014 77 78 79") draws the
+``SENS_N`` runs from each of those master seeds of the campaign instead of the preset's own
+and pools them, with 95 % bootstrap intervals on CEP50, CEP90 and the into-wind share
+(issue 32's targets are over ≥ 4 seeds); ``SENS_ARMS`` picks arms.  4 x 100 flights
+took 72 s on two shared cores (load ≈ 5), 4 x 200 took 415 s at load ≈ 7: a few minutes.
 """
 
 from __future__ import annotations
@@ -37,6 +40,10 @@ ALL_ARMS = ("a", "a'", "b", "c", "d'", "d")
 ARMS = tuple(a for a in os.environ.get("SENS_ARMS", " ".join(ALL_ARMS)).split()
              if a in ALL_ARMS)
 START = int(os.environ.get("SENS_START", "0"))
+SEEDS = tuple(int(v) for v in os.environ.get("SENS_SEEDS", "").replace(",", " ").split())
+"""Master seeds of the paper-flat campaign to draw from (``SENS_SEEDS``, e.g. "2014 77 78
+79"; empty: the preset's own, 2014); every arm's figures are then pooled over the seeds,
+with 95 % bootstrap intervals."""
 LABELS = {"a": "(a) paper: moving average of the true wind, true state",
           "a'": "(a') GNSS least squares, perfect sensors",
           "b": "(b) GNSS least squares on simulated sensors",
@@ -46,13 +53,16 @@ LABELS = {"a": "(a) paper: moving average of the true wind, true state",
 
 
 def fly(job):
-    k, arm = job
+    seed, k, arm = job
     from foilpath.campaign.dispersions import make_run_scenario
     from foilpath.campaign.spec import load_campaign
     from foilpath.scenario import build, mean_wind_of, parse_scenario
     from foilpath.sim.closed_loop import simulate
 
-    doc = make_run_scenario(load_campaign("paper-flat"), k).to_json()
+    camp = load_campaign("paper-flat")
+    if seed is not None:
+        camp = camp.with_overrides(seed=seed)
+    doc = make_run_scenario(camp, k).to_json()
     if arm in ("a'", "b", "c"):
         doc["estimator"] = {"kind": "gnss-ls"}
     if arm in ("d'", "d"):
@@ -94,12 +104,14 @@ def pct(a, q):
 
 
 def main() -> int:
-    jobs = [(k, arm) for k in range(START, START + N) for arm in ARMS]
+    seeds = SEEDS or (None,)
+    jobs = [(seed, k, arm) for seed in seeds for k in range(START, START + N) for arm in ARMS]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(WORKERS) as ex:
         res = list(ex.map(fly, jobs, chunksize=4))
     total = time.perf_counter() - t0
-    print(f"bench-sensing: paper-flat draws {START}..{START + N - 1}, {len(ARMS)} arms, "
+    print(f"bench-sensing: paper-flat draws {START}..{START + N - 1} of master seeds "
+          f"{list(SEEDS) or 'the preset seed 2014'}, {len(ARMS)} arms, "
           f"{len(jobs)} "
           f"flights, {WORKERS} processes, {total:.0f} s wall")
     print(f"{'arm':<58} {'CEP50':>6} {'CEP90':>6} {'into':>5} {'wRMS':>5} {'wRMSm':>5} "
@@ -123,6 +135,22 @@ def main() -> int:
           "m/s; wRMSm: the same against the mean (gust-free) wind; wLast: RMS error of the "
           "wind the last plan used vs the true wind then; vz/vh: touchdown sink rate and "
           "ground speed, median and 90th percentile, m/s; fb: fallback plans flown.")
+    rng = np.random.default_rng(20261224)  # the bootstrap's own, fixed
+    for arm in ARMS:
+        miss = np.array([r["miss"] for r in res if r["arm"] == arm and math.isfinite(r["miss"])])
+        into = np.array([bool(r["into"]) for r in res
+                         if r["arm"] == arm and math.isfinite(r["rel"])], dtype=float)
+        b50, b90, bin_ = [], [], []
+        for _ in range(2000):
+            m = miss[rng.integers(0, miss.size, miss.size)]
+            b50.append(np.percentile(m, 50))
+            b90.append(np.percentile(m, 90))
+            bin_.append(into[rng.integers(0, into.size, into.size)].mean())
+        lo_hi = [np.percentile(b, [2.5, 97.5]) for b in (b50, b90, bin_)]
+        print(f"{LABELS[arm]}: n {miss.size}, CEP50 {np.percentile(miss, 50):.1f} m "
+              f"[{lo_hi[0][0]:.1f}, {lo_hi[0][1]:.1f}], CEP90 {np.percentile(miss, 90):.1f} m "
+              f"[{lo_hi[1][0]:.1f}, {lo_hi[1][1]:.1f}], into wind {into.mean():.0%} "
+              f"[{lo_hi[2][0]:.0%}, {lo_hi[2][1]:.0%}] (95 % bootstrap, 2000 resamples)")
     return 0
 
 
