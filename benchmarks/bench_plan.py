@@ -280,7 +280,7 @@ def fap_study(n_wide: int = 300, seed: int = 2032) -> None:
             print(f"  {name:16s} {label:22s}: Bézier {bez}/{n_reach} reachable "
                   f"({100 * bez / max(n_reach, 1):.1f} %), {bez_all}/{len(cases)} in all; "
                   f"median {np.median(t):6.2f} ms  p95 {np.percentile(t, 95):6.2f} ms  max "
-                  f"{t.max():6.2f} ms" + (f"; shortened FAPs used (m: plans) {dict(lengths)}"
+                  f"{t.max():6.2f} ms" + (f"; other FAPs used (m: plans) {dict(lengths)}"
                                           if lengths else ""), flush=True)
 
 

@@ -25,6 +25,7 @@ took 72 s on two shared cores (load ≈ 5), 4 x 200 took 415 s at load ≈ 7: a 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -40,6 +41,8 @@ ALL_ARMS = ("a", "a'", "b", "c", "d'", "d")
 ARMS = tuple(a for a in os.environ.get("SENS_ARMS", " ".join(ALL_ARMS)).split()
              if a in ALL_ARMS)
 START = int(os.environ.get("SENS_START", "0"))
+EST_EXTRA = json.loads(os.environ.get("SENS_EST", "{}"))
+"""Extra keys of arms (d') and (d)'s ``gnss-heading`` spec (``SENS_EST``, JSON), for tuning."""
 SEEDS = tuple(int(v) for v in os.environ.get("SENS_SEEDS", "").replace(",", " ").split())
 """Master seeds of the paper-flat campaign to draw from (``SENS_SEEDS``, e.g. "2014 77 78
 79"; empty: the preset's own, 2014); every arm's figures are then pooled over the seeds,
@@ -66,7 +69,7 @@ def fly(job):
     if arm in ("a'", "b", "c"):
         doc["estimator"] = {"kind": "gnss-ls"}
     if arm in ("d'", "d"):
-        doc["estimator"] = {"kind": "gnss-heading"}
+        doc["estimator"] = {"kind": "gnss-heading", **EST_EXTRA}
     if arm in ("b", "c", "d"):
         doc["sensors"] = {"enabled": True}
     if arm == "c":

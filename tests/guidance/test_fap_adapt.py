@@ -65,4 +65,30 @@ def test_fap_lengths():
     assert fap_lengths(30.0) == pytest.approx((0.5 * (30.0 + FAP_PAPER_M), FAP_PAPER_M))
     assert fap_lengths(FAP_PAPER_M + 1.5) == (FAP_PAPER_M,)
     assert fap_lengths(FAP_PAPER_M + 0.5) == ()
-    assert fap_lengths(10.0) == ()
+    # shorter than 60 ft (the 4 s rule in a strong wind): the paper's 60 ft is tried
+    assert fap_lengths(10.0) == (FAP_PAPER_M,)
+    assert fap_lengths(FAP_PAPER_M - 0.5) == ()
+
+
+STRONG = GuidanceState(north_m=42.183641481225365, east_m=-70.43220365480417,
+                       altitude_m=141.86945920151783, heading_rad=2.7719245679426257)
+STRONG_WIND = (-4.625129190708804, 3.832076555979177)  # 6.0 m/s: the 4 s approach is 6.2 m
+
+
+def test_the_papers_final_approach_is_tried_when_the_profiles_is_shorter():
+    """Wide corpus (seed 2032) in a 6.0 m/s wind: the profile's 4 s final approach is
+    6.2 m, every tier fails with it and the planner circles; with ``fap_adapt`` it tries
+    the paper's 60 ft and flies a Bézier path ending on it.  Independent answer: the
+    same state planned with 60 ft pinned (another configuration, same FAP) has one."""
+    params = reference_kinematics()
+    before = plan(STRONG, (0.0, 0.0), STRONG_WIND, params, profile_config(fap_adapt=False))
+    assert before.kind != "bezier"
+    pinned = plan(STRONG, (0.0, 0.0), STRONG_WIND, params,
+                  profile_config(fap_distance_m=FAP_PAPER_M, fap_time_s=0.0, fap_adapt=False))
+    assert pinned.kind == "bezier"
+    after = plan(STRONG, (0.0, 0.0), STRONG_WIND, params, profile_config(fap_adapt=True))
+    assert after.kind == "bezier"
+    assert after.fap_length_m == pytest.approx(FAP_PAPER_M)
+    assert math.hypot(*after.final_approach_point) == pytest.approx(FAP_PAPER_M, abs=1e-9)
+    assert "final approach lengthened to 18.3 m (none with 6.2 m)" in after.reason
+    assert after.extras["fap_adapted"]

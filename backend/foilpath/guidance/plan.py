@@ -38,8 +38,8 @@ FAP_MIN_M = 3.0
 """Shortest final approach of ``PlannerConfig.fap_time_s``, m."""
 
 FAP_PAPER_M = 60 * FT
-"""The paper's final approach, 60 ft = 18.288 m (Fowler & Rogers Sec. II.B): the shortest
-one ``PlannerConfig.fap_adapt`` retries with."""
+"""The paper's final approach, 60 ft = 18.288 m (Fowler & Rogers Sec. II.B): the one
+``PlannerConfig.fap_adapt`` ends its retries with."""
 
 RATE_MARGIN = 1.05
 """κ: planned paths turn at most at ψ̇_max / κ (5 % of the yaw-rate authority left to the
@@ -185,8 +185,9 @@ class PlannerConfig:
         On: when no Bézier path is accepted with the final approach of ``fap_distance_m``
         / ``fap_time_s`` and that approach is longer than the paper's 60 ft
         (:data:`FAP_PAPER_M`), the planner tries shorter ones (halfway, then 60 ft) before
-        it falls back; the plan's ``fap_length_m`` says which it used.  No effect with a
-        final approach of 60 ft or less (the paper's).  Off by default, in both profiles:
+        it falls back; when it is shorter (the 4 s rule in a strong wind), it tries 60 ft;
+        the plan's ``fap_length_m`` says which it used.  No effect with the paper's
+        final approach of 60 ft.  Off by default, in both profiles:
         on, the ``foilpath`` profile gets a Bézier plan for more states (docs/benchmarks.md,
         "The adaptive final approach"), but in the closed loop a plan on a shortened final
         landed worse than the circle-and-retry it replaced on a pinned draw (paper-flat

@@ -432,12 +432,12 @@ def _plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
             timed_out=run.timed_out or free.timed_out,
             solve_time_s=time.perf_counter() - t_start,
             reason=f"{free.reason}; none within the downwind bound")
-    if (cfg.fap_adapt and prob.fap_distance_m > FAP_PAPER_M + FAP_ADAPT_MIN_STEP_M
+    if (cfg.fap_adapt and fap_lengths(prob.fap_distance_m)
             and checks.margin() >= 0.0):
-        # no Bézier path with the profile's final approach: shorter ones, down to 60 ft
-        # (not below a negative Eq. 12 margin: its straight glide to the target is the
-        # shortest path whatever the FAP)
-        short = _shorter_fap(state, prob, previous, run, deadline, use_native)
+        # no Bézier path with the profile's final approach: shorter ones, down to 60 ft,
+        # or the paper's 60 ft when the profile's is shorter (not below a negative Eq. 12
+        # margin: its straight glide to the target is the shortest path whatever the FAP)
+        short = _other_fap(state, prob, previous, run, deadline, use_native)
         if short is not None:
             return run.finish(short, t_start, altitude_margin_m=checks.margin_if_known(),
                               timed_out=run.timed_out)
@@ -449,16 +449,19 @@ def _plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
 
 
 FAP_ADAPT_MIN_STEP_M = 1.0
-"""``PlannerConfig.fap_adapt`` shortens a final approach only when it is longer than the
-paper's 60 ft by more than this, m; an intermediate length is tried when the gap is more
-than twice it (halfway), then 60 ft."""
+"""``PlannerConfig.fap_adapt`` changes a final approach only when it differs from the
+paper's 60 ft by more than this, m; shortening one, an intermediate length is tried when
+the gap is more than twice it (halfway), then 60 ft."""
 
 
 def fap_lengths(length_m: float) -> tuple[float, ...]:
-    """The shorter final approaches ``fap_adapt`` tries after ``length_m`` (m), longest
-    first: halfway to the paper's 60 ft when the gap allows, then 60 ft; none when
-    ``length_m`` is within :data:`FAP_ADAPT_MIN_STEP_M` of 60 ft or shorter."""
+    """The other final approaches ``fap_adapt`` tries after ``length_m`` (m): longer than
+    the paper's 60 ft, shorter ones, longest first (halfway to 60 ft when the gap allows,
+    then 60 ft); shorter than 60 ft (the profile's 4 s rule in a strong wind), 60 ft
+    itself; none when ``length_m`` is within :data:`FAP_ADAPT_MIN_STEP_M` of 60 ft."""
     gap = length_m - FAP_PAPER_M
+    if gap < -FAP_ADAPT_MIN_STEP_M:
+        return (FAP_PAPER_M,)
     if gap <= FAP_ADAPT_MIN_STEP_M:
         return ()
     if gap > 2.0 * FAP_ADAPT_MIN_STEP_M:
@@ -466,9 +469,9 @@ def fap_lengths(length_m: float) -> tuple[float, ...]:
     return (FAP_PAPER_M,)
 
 
-def _shorter_fap(state: GuidanceState, prob: PlanningProblem, previous: Plan | None,
+def _other_fap(state: GuidanceState, prob: PlanningProblem, previous: Plan | None,
                  run: _TierRun, deadline: float, use_native: bool | None) -> Plan | None:
-    """The tiers again with each shorter final approach of :func:`fap_lengths` (the FAP
+    """The tiers again with each other final approach of :func:`fap_lengths` (the FAP
     moved along the same final line), each with its own evaluation budget
     (``max_total_evals``: the first pass has usually spent the call's) within the call's
     deadline; their attempts are added to ``run``'s.  The first accepted Bézier plan
@@ -488,8 +491,9 @@ def _shorter_fap(state: GuidanceState, prob: PlanningProblem, previous: Plan | N
         run.attempts.extend(part.attempts)
         run.timed_out = run.timed_out or part.timed_out
         if accepted is not None:
+            verb = "shortened" if length < prob.fap_distance_m else "lengthened"
             return dataclasses.replace(
-                accepted, reason=f"{accepted.reason}, final approach shortened to "
+                accepted, reason=f"{accepted.reason}, final approach {verb} to "
                 f"{length:.1f} m (none with {prob.fap_distance_m:.1f} m)",
                 extras={**accepted.extras, "fap_adapted": True,
                         "fap_attempts_from": before})
