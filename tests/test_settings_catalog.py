@@ -115,7 +115,7 @@ def test_every_settings_dataclass_field_is_declared():
         assert [f.name for f in dataclasses.fields(dc)] == [s.name for s in settings_of(dc)]
     assert set(GuidanceSettings.flat_names()) == {n for n, _ in flat_settings()}
     assert len({n for b in blocks() for n in (s.name for s in b.settings)
-                if b.path == "guidance"}) == 51
+                if b.path == "guidance"}) == 53
 
 
 @pytest.mark.parametrize("model,declared,overrides", SCENARIO_BLOCKS,

@@ -194,6 +194,44 @@ class PaperGusts:
         return d_n, d_e, 0.0
 
 
+def expected_mean_wind(w_now, w_mean, horizon_s: float, tau_s: float) -> tuple:
+    """The wind expected on average over the next ``horizon_s`` (s) when its departure
+    from ``w_mean`` is a first-order Gauss-Markov process of correlation time ``tau_s``
+    (s) and is ``w_now − w_mean`` now (m/s, any number of components).
+
+    The conditional expectation decays as e^(−s/τ) (e.g. Gelb, "Applied Optimal
+    Estimation", MIT 1974, Table 3.8-1); its mean over [0, T] is
+    w̄ + (w − w̄) (1 − e^(−x)) / x, x = T / τ.  ``w_now`` itself for T ≤ 0 or τ ≤ 0.
+    """
+    if horizon_s <= 0.0 or tau_s <= 0.0:
+        return tuple(float(v) for v in w_now)
+    x = horizon_s / tau_s
+    f = -math.expm1(-x) / x
+    return tuple(float(b + (v - b) * f) for v, b in zip(w_now, w_mean, strict=True))
+
+
+def along_wind_time_s(gusts, height_agl_m: float, airspeed_mps: float) -> float:
+    """Correlation time of the along-wind gust of a gust model at ``height_agl_m`` (m above
+    the ground) for a vehicle flying at ``airspeed_mps``, s: Dryden's τ_u = L_u(h) / V
+    (MIL-F-8785C, :func:`dryden_time_scales`), the magnitude's ``tau_speed_s`` of a
+    :class:`PaperGustConfig` with fixed time scales (L_u(h) / V with ``"dryden"`` ones),
+    0 for None (no gusts).
+
+    Raises
+    ------
+    TypeError
+        For a gust model of another type.
+    """
+    if gusts is None:
+        return 0.0
+    if isinstance(gusts, PaperGustConfig) and gusts.time_scale == "fixed":
+        return float(gusts.tau_speed_s)
+    if isinstance(gusts, (PaperGustConfig, DrydenConfig)):
+        return dryden_time_scales(max(float(height_agl_m), 0.0), airspeed_mps)[0]
+    raise TypeError(f"gusts must be DrydenConfig, PaperGustConfig or None, got "
+                    f"{type(gusts).__name__}")
+
+
 def along_wind_sigma_mps(gusts, height_agl_m: float) -> float:
     """σ of the along-wind gust of a gust model at ``height_agl_m`` (m above the ground),
     m/s: Dryden's σ_u(h) (MIL-F-8785C / MIL-HDBK-1797, :class:`DrydenConfig`), the

@@ -54,7 +54,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..environment.estimator import make_estimator
-from ..environment.gusts import along_wind_sigma_mps
+from ..environment.gusts import along_wind_sigma_mps, along_wind_time_s, expected_mean_wind
 from ..environment.sensors import NavSensors, SensorConfig
 from ..environment.terrain import bilinear_height
 from ..environment.wind import WindField
@@ -238,6 +238,7 @@ class Flight(ReplanStages, ReleaseStages):
         s.bezier_planning_over = first.kind == PlanKind.DUBINS
         s.planner_timed_out = bool(first.timed_out)
         s.wind_lp, s.psi_nav = [west[0], west[1]], psi_nav
+        s.wind_mean = [west[0], west[1]]
         if first.kind in (PlanKind.CIRCLE, PlanKind.DUBINS):
             self._event(0.0, EventKind.FALLBACK_ENTRY, first.kind)
         self.a_lp = lp_gain(self.dt, self.g.tracking.crab_filter_s)
@@ -436,6 +437,9 @@ class Flight(ReplanStages, ReleaseStages):
                 # under the glide brake the vehicle flies slower: the crab for its airspeed
                 ds_, vh_, _ = self.polar
                 a.v_air = float(np.interp(s.glide_ds, ds_, vh_))
+        gl = self.g.glide
+        if gl.homing_gust_reversion:
+            low_pass(s.wind_mean, self.est.estimate(), lp_gain(self.dt, gl.homing_mean_filter_s))
         if s.homing:
             # the homing law sets the yaw and both brakes (GlideSettings.homing_wind_ratio)
             cmd = self._homing(nav)
@@ -550,8 +554,11 @@ class Flight(ReplanStages, ReleaseStages):
         gl = self.g.glide
         k = gl.homing_gust_reserve
         wm = math.hypot(w[0], w[1])
-        if k <= 0.0 or wm < max(gl.homing_gust_wind_ratio * self.fs.kinematics.v_ss_mps,
-                                1e-6):
+        strong = wm >= max(gl.homing_gust_wind_ratio * self.fs.kinematics.v_ss_mps, 1e-6)
+        if gl.homing_gust_reversion and strong and self.fs.gusts is not None:
+            w = self._expected_wind(w, nav.height_m)
+            wm = math.hypot(w[0], w[1])
+        if k <= 0.0 or not strong or wm < 1e-6:
             return w
         un, ue = w[0] / wm, w[1] / wm
         var = along_wind_sigma_mps(self.fs.gusts, nav.height_m) ** 2
@@ -564,6 +571,14 @@ class Flight(ReplanStages, ReleaseStages):
         add = k * math.sqrt(var) * (max(1.0 - rel / nav.height_m, 0.0) if nav.height_m > 0.0
                                     else 0.0)
         return (w[0] + add * un, w[1] + add * ue)
+
+    def _expected_wind(self, w: tuple, height_m: float) -> tuple:
+        """``homing_gust_reversion``: the wind ``w`` (m/s) expected on average over the
+        rest of the descent from ``height_m`` (m above the ground): w̄ + (w − w̄) f(x),
+        f(x) = (1 − e^(−x)) / x, x = t_go / τ (``GlideSettings.homing_gust_reversion``)."""
+        kin = self.fs.kinematics
+        tau = along_wind_time_s(self.fs.gusts, height_m, kin.v_ss_mps)
+        return expected_mean_wind(w, self.s.wind_mean, max(height_m, 0.0) / kin.v_z_mps, tau)
 
     def _homing(self, nav: Nav) -> HomingCommand:
         """The homing law (:func:`~foilpath.guidance.homing.homing_command`) at the

@@ -174,6 +174,9 @@ class LoopState:
         the last tracking-error replan whose result was not flown (``keep_bezier``), s.
     planner_timed_out : bool
         A flown planner call stopped on its wall-clock cap.
+    wind_mean : list
+        The estimate low-passed over ``GlideSettings.homing_mean_filter_s`` (only with
+        ``homing_gust_reversion``), m/s.
     wind_lp : list
         Low-passed wind estimate for the crab, m/s.
     ct_lp : float
@@ -231,6 +234,7 @@ class LoopState:
     last_kept: float = -math.inf
     planner_timed_out: bool = False
     wind_lp: list = field(default_factory=lambda: [0.0, 0.0])
+    wind_mean: list = field(default_factory=lambda: [0.0, 0.0])
     ct_lp: float = 0.0
     psi_nav: float = 0.0
     d_err: float = 0.0

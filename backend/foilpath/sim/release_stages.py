@@ -110,6 +110,7 @@ class ReleaseStages:
         s.bezier_planning_over = plan.kind == PlanKind.DUBINS
         s.planner_timed_out = s.planner_timed_out or bool(plan.timed_out)
         s.wind_lp = [west[0], west[1]]
+        s.wind_mean = [west[0], west[1]]
         s.last_replan = s.last_plan_made = s.last_retry = t
         s.homing_check = t - 1.0
         if plan.kind in (PlanKind.CIRCLE, PlanKind.DUBINS):

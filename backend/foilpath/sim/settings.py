@@ -347,6 +347,18 @@ class GlideSettings:
         is released as the vehicle comes down to this height, where Eq. K3 starts to hold
         the heading near into-the-wind and a vehicle left upwind could no longer run
         downwind to the target (35 m: the top of K3's band), m.
+    homing_gust_reversion : bool
+        On: in a wind estimate of at least ``homing_gust_wind_ratio`` V_ss and with gusts
+        declared, the homing law and its hand-over test fly in the wind expected over the
+        rest of the descent instead of the wind now: a gust of correlation time τ (the gust
+        model's along-wind τ at the vehicle's height, ``environment.gusts.
+        along_wind_time_s``) decays towards the mean as e^(−s/τ), so over the remaining
+        t_go = h / V_z it averages w̄ + (w − w̄) (1 − e^(−x)) / x with x = t_go / τ
+        (the mean of a first-order Gauss-Markov process's conditional expectation,
+        e.g. Gelb 1974, Table 3.8-1); w̄ is the estimate low-passed over
+        ``homing_mean_filter_s``.  Off: the wind now.
+    homing_mean_filter_s : float
+        Time constant of the mean wind w̄ of ``homing_gust_reversion``, s.
     homing_max_height_m : float
         > 0: the hand-over only below this height above the ground, m (the Bézier plans
         fly the descent above it).  0 (default): no limit; 80 m was measured worse on
@@ -372,6 +384,8 @@ class GlideSettings:
     homing_gust_reserve: float = setting(0.0, ge=0.0, le=5.0, disperse=True)
     homing_gust_wind_ratio: float = setting(0.9, ge=0.0, le=5.0, disperse=True)
     homing_gust_release_m: float = setting(35.0, unit="m", ge=0.0, le=1000.0, disperse=True)
+    homing_gust_reversion: bool = setting(False)
+    homing_mean_filter_s: float = setting(30.0, unit="s", gt=0.0, le=600.0, disperse=True)
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
