@@ -356,7 +356,9 @@ class GlideSettings:
         t_go = h / V_z it averages w̄ + (w − w̄) (1 − e^(−x)) / x with x = t_go / τ
         (the mean of a first-order Gauss-Markov process's conditional expectation,
         e.g. Gelb 1974, Table 3.8-1); w̄ is the estimate low-passed over
-        ``homing_mean_filter_s``.  Off: the wind now.
+        ``homing_mean_filter_s``.  Off (the default): the wind now.  On the issue-32
+        high-wind set it takes the max from 74.6 to 57.1 m, but it costs on paper-flat
+        (seed 2014 CEP90 15.47 to 17.00 m; docs/benchmarks.md).
     homing_mean_filter_s : float
         Time constant of the mean wind w̄ of ``homing_gust_reversion``, s.
     homing_max_height_m : float
