@@ -210,43 +210,43 @@ def expected_mean_wind(w_now, w_mean, horizon_s: float, tau_s: float) -> tuple:
     return tuple(float(b + (v - b) * f) for v, b in zip(w_now, w_mean, strict=True))
 
 
+def _checked_gusts(gusts):
+    """``gusts`` itself when it is a gust model the along-wind figures know
+    (:class:`DrydenConfig`, :class:`PaperGustConfig`) or None.
+
+    Raises
+    ------
+    TypeError
+        For a gust model of another type.
+    """
+    if gusts is None or isinstance(gusts, (PaperGustConfig, DrydenConfig)):
+        return gusts
+    raise TypeError(f"gusts must be DrydenConfig, PaperGustConfig or None, got "
+                    f"{type(gusts).__name__}")
+
+
 def along_wind_time_s(gusts, height_agl_m: float, airspeed_mps: float) -> float:
     """Correlation time of the along-wind gust of a gust model at ``height_agl_m`` (m above
     the ground) for a vehicle flying at ``airspeed_mps``, s: Dryden's τ_u = L_u(h) / V
     (MIL-F-8785C, :func:`dryden_time_scales`), the magnitude's ``tau_speed_s`` of a
     :class:`PaperGustConfig` with fixed time scales (L_u(h) / V with ``"dryden"`` ones),
-    0 for None (no gusts).
-
-    Raises
-    ------
-    TypeError
-        For a gust model of another type.
+    0 for None (no gusts).  A gust model of another type raises ``TypeError``.
     """
-    if gusts is None:
+    if _checked_gusts(gusts) is None:
         return 0.0
     if isinstance(gusts, PaperGustConfig) and gusts.time_scale == "fixed":
         return float(gusts.tau_speed_s)
-    if isinstance(gusts, (PaperGustConfig, DrydenConfig)):
-        return dryden_time_scales(max(float(height_agl_m), 0.0), airspeed_mps)[0]
-    raise TypeError(f"gusts must be DrydenConfig, PaperGustConfig or None, got "
-                    f"{type(gusts).__name__}")
+    return dryden_time_scales(max(float(height_agl_m), 0.0), airspeed_mps)[0]
 
 
 def along_wind_sigma_mps(gusts, height_agl_m: float) -> float:
     """σ of the along-wind gust of a gust model at ``height_agl_m`` (m above the ground),
     m/s: Dryden's σ_u(h) (MIL-F-8785C / MIL-HDBK-1797, :class:`DrydenConfig`), the
-    magnitude σ of :class:`PaperGustConfig`, 0 for None (no gusts).
-
-    Raises
-    ------
-    TypeError
-        For a gust model of another type.
+    magnitude σ of :class:`PaperGustConfig`, 0 for None (no gusts).  A gust model of
+    another type raises ``TypeError``.
     """
-    if gusts is None:
+    if _checked_gusts(gusts) is None:
         return 0.0
     if isinstance(gusts, PaperGustConfig):
         return float(gusts.sigma_speed_mps)
-    if isinstance(gusts, DrydenConfig):
-        return float(gusts.scales(max(float(height_agl_m), 0.0)).sigma_u_mps)
-    raise TypeError(f"gusts must be DrydenConfig, PaperGustConfig or None, got "
-                    f"{type(gusts).__name__}")
+    return float(gusts.scales(max(float(height_agl_m), 0.0)).sigma_u_mps)

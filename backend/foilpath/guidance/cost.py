@@ -137,28 +137,41 @@ def _chords(a_n, a_e, m, v_air, x_o):
         x_o[j] = _norm(a_n[j] - a_n[j - 1], a_e[j] - a_e[j - 1]) / v_air
 
 
+@nb.njit(cache=True, inline="always")
+def _curve_points(x, i, nc, p0n, p0e, t0n, t0e, fn, fe, dwn, dwe):
+    """Control points P1, P2, P3 of curve ``i`` and its end tangent, from the decision
+    vector ``x`` (m, rad), the curve's start P0 = (p0n, p0e) and start tangent (t0n, t0e):
+    P3 and its tangent are ``x``'s for an inner junction, the FAP (fn, fe) and the
+    into-wind direction −(dwn, dwe) for the last curve (Fowler & Rogers Sec. II.B).
+    Returns (c1n, c1e, c2n, c2e, p3n, p3e, t3n, t3e)."""
+    if i < nc - 1:
+        base = 2 * nc + 3 * i
+        p3n = x[base]
+        p3e = x[base + 1]
+        t3n = math.cos(x[base + 2])
+        t3e = math.sin(x[base + 2])
+    else:
+        p3n, p3e = fn, fe
+        t3n, t3e = -dwn, -dwe
+    d_a = x[2 * i]
+    d_b = x[2 * i + 1]
+    return (p0n + d_a * t0n, p0e + d_a * t0e, p3n - d_b * t3n, p3e - d_b * t3e,
+            p3n, p3e, t3n, t3e)
+
+
 @nb.njit(cache=True)
 def _control_points(x, nc, sn, se, cun, cue, fn, fe, dwn, dwe):
     cps = np.empty((nc, 4, 2))
     p0n, p0e, t0n, t0e = sn, se, cun, cue
     for i in range(nc):
-        if i < nc - 1:
-            base = 2 * nc + 3 * i
-            p3n = x[base]
-            p3e = x[base + 1]
-            t3n = math.cos(x[base + 2])
-            t3e = math.sin(x[base + 2])
-        else:
-            p3n, p3e = fn, fe
-            t3n, t3e = -dwn, -dwe
-        d_a = x[2 * i]
-        d_b = x[2 * i + 1]
+        c1n, c1e, c2n, c2e, p3n, p3e, t3n, t3e = _curve_points(
+            x, i, nc, p0n, p0e, t0n, t0e, fn, fe, dwn, dwe)
         cps[i, 0, 0] = p0n
         cps[i, 0, 1] = p0e
-        cps[i, 1, 0] = p0n + d_a * t0n
-        cps[i, 1, 1] = p0e + d_a * t0e
-        cps[i, 2, 0] = p3n - d_b * t3n
-        cps[i, 2, 1] = p3e - d_b * t3e
+        cps[i, 1, 0] = c1n
+        cps[i, 1, 1] = c1e
+        cps[i, 2, 0] = c2n
+        cps[i, 2, 1] = c2e
         cps[i, 3, 0] = p3n
         cps[i, 3, 1] = p3e
         p0n, p0e, t0n, t0e = p3n, p3e, t3n, t3e
@@ -319,6 +332,252 @@ def _polar(r, v0, c1, c2, r_cap):
 
 
 @nb.njit(cache=True)
+def _fine_curve(i, c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, n_fine, b0_f, b1_f, b2_f, b3_f,
+                q_n, q_e, seg_f, fa_n, fa_e, fdt, fok, fx, s_fine, w_n, w_e, v_air, grouped,
+                out, wind_bad, fine_rate, f_an, f_ae, f_dt):
+    """Curve ``i`` (control points c0..c3, m) on the fine grid of :func:`evaluate_chain`:
+    the fine points, each fine segment's length, air velocity and time step (the
+    segments are independent: :func:`_segments` can vectorise), the arc-length table
+    ``s_fine`` (m), and the yaw rates from one segment to the next (rad/s; the running
+    maximum ``fine_rate`` and, when ``grouped``, the per-group maxima in ``out``).  A
+    cusp or a tight loop between two of the N arc-length samples cannot hide from the
+    constraint this way.  (f_an, f_ae, f_dt): the previous fine segment's air velocity
+    (m/s) and time step (s), carried from curve to curve.  Returns the updated
+    (wind_bad, fine_rate, f_an, f_ae, f_dt)."""
+    for k in range(n_fine):
+        q_n[k] = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
+        q_e[k] = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
+    _segments(q_n, q_e, n_fine - 1, w_n, w_e, v_air, seg_f, fa_n, fa_e, fdt, fok)
+    _chords(fa_n, fa_e, n_fine - 1, v_air, fx)
+    s_fine[0] = 0.0
+    j_prev = -2  # the segment (k − 1) whose air velocity is (f_an, f_ae), if any
+    for k in range(1, n_fine):
+        seg = seg_f[k - 1]
+        s_fine[k] = s_fine[k - 1] + seg
+        if not seg > 1e-9:
+            continue  # no direction: no yaw rate, the previous air velocity holds
+        if fok[k - 1] == 0.0:
+            wind_bad += 1.0
+        an_k = fa_n[k - 1]
+        ae_k = fa_e[k - 1]
+        dt_k = fdt[k - 1]
+        if j_prev == k - 2:  # the previous segment: its chord is in the table
+            dpsi = _chord_angle(fx[k - 1])
+        else:
+            dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
+        j_prev = k - 1
+        half = 0.5 * (dt_k + f_dt)
+        if dpsi > 1e-12:
+            rate = dpsi / half if half > 1e-12 else 1e3
+            if rate > fine_rate:
+                fine_rate = rate
+            if grouped:
+                g = OUT_SIZE + i * RATE_GROUPS + _group(k, n_fine)
+                if rate > out[g]:
+                    out[g] = rate
+        f_an = an_k
+        f_ae = ae_k
+        f_dt = dt_k
+    return wind_bad, fine_rate, f_an, f_ae, f_dt
+
+
+@nb.njit(cache=True)
+def _resample_curve(i, c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, n_per, n_fine, s_fine,
+                    tau_fine, path, r_n, r_e, row):
+    """The N samples of curve ``i`` equally spaced in arc length (by the fine grid's
+    arc-length table ``s_fine`` over its parameters ``tau_fine``), written to ``path``
+    (north, east) and to ``r_n``/``r_e`` from row ``row`` on; curve i > 0 skips its first
+    sample (the previous curve's last).  Returns the next row."""
+    total = s_fine[n_fine - 1]
+    j0 = 0 if i == 0 else 1
+    kk = 0
+    for j in range(j0, n_per):
+        target_s = total * j / (n_per - 1.0)
+        while kk < n_fine - 2 and s_fine[kk + 1] < target_s:
+            kk += 1
+        ds = s_fine[kk + 1] - s_fine[kk]
+        if ds > 0.0:
+            f = (target_s - s_fine[kk]) / ds
+        else:
+            f = 0.0
+        if f > 1.0:
+            f = 1.0
+        t = tau_fine[kk] + f * (tau_fine[kk + 1] - tau_fine[kk])
+        qn, qe = _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t)
+        path[row, COL_N] = qn
+        path[row, COL_E] = qe
+        r_n[row] = qn
+        r_e[row] = qe
+        row += 1
+    return row
+
+
+@nb.njit(cache=True)
+def _final_rows(fap, target, n_fa, path, r_n, r_e, row):
+    """The straight final approach FAP → target in ``n_fa`` samples (the FAP's row is
+    already written): rows ``row`` on of ``path`` (north, east) and ``r_n``/``r_e``.
+    Returns the next row."""
+    for j in range(1, n_fa):
+        f = j / (n_fa - 1.0)
+        qn = fap[0] + f * (target[0] - fap[0])
+        qe = fap[1] + f * (target[1] - fap[1])
+        path[row, COL_N] = qn
+        path[row, COL_E] = qe
+        r_n[row] = qn
+        r_e[row] = qe
+        row += 1
+    return row
+
+
+@nb.njit(cache=True)
+def _air_and_times(r_n, r_e, n_rows, n_curve_rows, w_n, w_e, v_air, fa_speed, fa_heading,
+                   course_unit, seg_r, air_n, air_e, dt_r, ok_r, x_r, path, wind_bad):
+    """The air velocity (m/s) and the constant-airspeed time (s, ``path``'s time column)
+    of every path segment, the final approach's at ``fa_speed`` along ``fa_heading``;
+    a zero-length segment keeps the previous air velocity.  Fills ``air_n``/``air_e`` and
+    the chord table ``x_r`` (:func:`_chords`); returns ``wind_bad`` plus the segments
+    the wind makes infeasible."""
+    t_acc = 0.0
+    path[0, COL_T] = 0.0
+    fa_an = v_air * math.cos(fa_heading)
+    fa_ae = v_air * math.sin(fa_heading)
+    _segments(r_n, r_e, n_rows - 1, w_n, w_e, v_air, seg_r, air_n, air_e, dt_r, ok_r)
+    for k in range(n_rows - 1):
+        seg = seg_r[k]
+        if k >= n_curve_rows - 1:
+            an, ae = fa_an, fa_ae
+            dt = seg / fa_speed
+        elif seg < 1e-9:
+            if k > 0:
+                an, ae = air_n[k - 1], air_e[k - 1]
+            else:  # heading along the ground course
+                an, ae = v_air * course_unit[0], v_air * course_unit[1]
+            dt = 0.0
+        else:
+            an, ae = air_n[k], air_e[k]
+            if ok_r[k] == 0.0:
+                wind_bad += 1.0
+            dt = dt_r[k]
+        air_n[k] = an
+        air_e[k] = ae
+        t_acc += dt
+        path[k + 1, COL_T] = t_acc
+    air_n[n_rows - 1] = fa_an
+    air_e[n_rows - 1] = fa_ae
+    _chords(air_n, air_e, n_rows - 1, v_air, x_r)
+    return wind_bad
+
+
+@nb.njit(cache=True)
+def _yaw_and_altitude(n_rows, n_curve_rows, nc, n_per, air_n, air_e, x_r, path, out,
+                      grouped, psi0, v_air, v_z, k_yr, z0, w_n, w_e, turn_polar, vh1, vh2,
+                      vz1, vz2, rate_cap):
+    """Yaw rates (step 4 of Sec. II.B; rad/s) and altitudes (Eq. 6, or the turn polar's
+    speeds and sinks with ``turn_polar``; m) along the path: writes ``path``'s altitude
+    column (and, with the polar, its time column), the per-group maxima in ``out`` when
+    ``grouped``; returns the largest yaw rate.  |Δψ| is the angle between successive air
+    velocities (all of magnitude V): the chord table ``x_r``, and for the first row the
+    turn from the current yaw ``psi0`` (rad)."""
+    max_rate = 0.0
+    z = z0
+    path[0, COL_Z] = z0
+    psi0_n = v_air * math.cos(psi0)
+    psi0_e = v_air * math.sin(psi0)
+    t_ss_k = 0.0  # constant-airspeed time of row k (path[k, COL_T] before any rewrite)
+    dt_prev_ss = 0.0
+    t_turn = 0.0
+    ci = 0  # curve of row k, k // (n_per - 1) (below the final approach)
+    kl = -1  # row k's index in curve ci, k - ci (n_per - 1)
+    for k in range(n_rows - 1):
+        kl += 1
+        if kl == n_per - 1:
+            kl = 0
+            ci += 1
+        t_ss_next = path[k + 1, COL_T]
+        dt_k = t_ss_next - t_ss_k
+        turn = 0.0
+        if k == 0:
+            dpsi = _angle_between(air_n[0], air_e[0], psi0_n, psi0_e, v_air)
+            rate = 0.0
+            if dpsi > 1e-9:
+                rate = dpsi / (0.5 * dt_k) if dt_k > 1e-9 else 1e3
+                if rate > max_rate:
+                    max_rate = rate
+            turn = dpsi
+            if grouped and rate > out[OUT_SIZE]:
+                out[OUT_SIZE] = rate
+        else:
+            dpsi = _chord_angle(x_r[k])  # _angle_between(air k, air k − 1)
+            dt_half = 0.5 * (dt_prev_ss + dt_k)
+            if dt_half > 1e-9:
+                rate = dpsi / dt_half
+            elif dpsi > 1e-9:
+                rate = 1e3
+            else:
+                rate = 0.0
+            if rate > max_rate:
+                max_rate = rate
+            if grouped:
+                if k >= n_curve_rows - 1:
+                    g = OUT_SIZE + nc * RATE_GROUPS - 1
+                else:
+                    g = OUT_SIZE + ci * RATE_GROUPS + _group(kl, n_per - 1)
+                if rate > out[g]:
+                    out[g] = rate
+            turn = dpsi
+        if turn_polar:
+            dt_new = dt_k
+            r_k = rate
+            if k < n_curve_rows - 1 and rate > 0.0 and dt_k > 0.0:
+                dn = path[k + 1, COL_N] - path[k, COL_N]
+                de = path[k + 1, COL_E] - path[k, COL_E]
+                seg = _norm(dn, de)
+                gn = dn / seg
+                ge = de / seg
+                vg_ss = seg / dt_k
+                for _it in range(2):
+                    _an, _ae, vg, ok = _air_velocity(gn, ge, w_n, w_e,
+                                                     _polar(r_k, v_air, vh1, vh2, rate_cap))
+                    if not ok:
+                        vg = 0.1
+                    r_k = rate * vg / vg_ss
+                dt_new = seg / vg
+            t_turn += dt_new
+            path[k + 1, COL_T] = t_turn
+            z = z - _polar(r_k, v_z, vz1, vz2, rate_cap) * dt_new
+        else:
+            z = z - v_z * dt_k - k_yr * turn
+        path[k + 1, COL_Z] = z
+        dt_prev_ss = dt_k
+        t_ss_k = t_ss_next
+    return max_rate
+
+
+@nb.njit(cache=True)
+def _clearance(path, n_rows, n_curve_rows, heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r):
+    """Terrain clearance of every sample at its predicted altitude (m): the least margin
+    over the required min(buffer, z/2) − z_r, and the least clearance of the curve
+    samples (−1e3 off the terrain grid)."""
+    min_margin = 1e30
+    min_clear = 1e30
+    for k in range(n_rows - 1):
+        zk = path[k, COL_Z]
+        h = bilinear_height(heights, h_n0, h_e0, h_dn, h_de, path[k, COL_N], path[k, COL_E])
+        if math.isnan(h):
+            margin = -1e3
+            c = -1e3
+        else:
+            c = zk - h
+            req = min(buffer_m, 0.5 * max(zk, 0.0)) - z_r
+            margin = c - req
+        if margin < min_margin:
+            min_margin = margin
+        if k < n_curve_rows and c < min_clear:
+            min_clear = c
+    return min_margin, min_clear
+
+
+@nb.njit(cache=True)
 def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target, wind,
                    v_air, v_z, k_yr, z0, psi0, fa_speed, fa_heading, n_fa,
                    heights, h_n0, h_e0, h_dn, h_de, buffer_m, z_r, k_m, k_cp, path, out,
@@ -423,222 +682,45 @@ def evaluate_chain(x, nc, n_per, start, course_unit, fap, downwind_unit, target,
     f_an = v_air * math.cos(psi0)  # air velocity of the previous fine segment
     f_ae = v_air * math.sin(psi0)
     f_dt = 0.0
-    # control points of curve i (those of _control_points, computed in the same way)
+    # control points of curve i (_curve_points, as _control_points computes them)
     p0n, p0e, t0n, t0e = start[0], start[1], course_unit[0], course_unit[1]
     for i in range(nc):
-        if i < nc - 1:
-            base = 2 * nc + 3 * i
-            p3n = x[base]
-            p3e = x[base + 1]
-            t3n = math.cos(x[base + 2])
-            t3e = math.sin(x[base + 2])
-        else:
-            p3n, p3e = fap[0], fap[1]
-            t3n, t3e = -downwind_unit[0], -downwind_unit[1]
-        d_a = x[2 * i]
-        d_b = x[2 * i + 1]
+        c1n, c1e, c2n, c2e, p3n, p3e, t3n, t3e = _curve_points(
+            x, i, nc, p0n, p0e, t0n, t0e, fap[0], fap[1], downwind_unit[0],
+            downwind_unit[1])
         c0n, c0e = p0n, p0e
-        c1n, c1e = p0n + d_a * t0n, p0e + d_a * t0e
-        c2n, c2e = p3n - d_b * t3n, p3e - d_b * t3e
         c3n, c3e = p3n, p3e
         p0n, p0e, t0n, t0e = p3n, p3e, t3n, t3e
-        # the fine points, each fine segment's length, air velocity and time step (the
-        # segments are independent: _segments can vectorise), the arc-length table, and
-        # the yaw rates from one segment to the next
-        for k in range(n_fine):
-            q_n[k] = b0_f[k] * c0n + b1_f[k] * c1n + b2_f[k] * c2n + b3_f[k] * c3n
-            q_e[k] = b0_f[k] * c0e + b1_f[k] * c1e + b2_f[k] * c2e + b3_f[k] * c3e
-        _segments(q_n, q_e, n_fine - 1, w_n, w_e, v_air, seg_f, fa_n, fa_e, fdt, fok)
-        _chords(fa_n, fa_e, n_fine - 1, v_air, fx)
-        s_fine[0] = 0.0
-        j_prev = -2  # the segment (k − 1) whose air velocity is (f_an, f_ae), if any
-        for k in range(1, n_fine):
-            seg = seg_f[k - 1]
-            s_fine[k] = s_fine[k - 1] + seg
-            if not seg > 1e-9:
-                continue  # no direction: no yaw rate, the previous air velocity holds
-            if fok[k - 1] == 0.0:
-                wind_bad += 1.0
-            an_k = fa_n[k - 1]
-            ae_k = fa_e[k - 1]
-            dt_k = fdt[k - 1]
-            if j_prev == k - 2:  # the previous segment: its chord is in the table
-                dpsi = _chord_angle(fx[k - 1])
-            else:
-                dpsi = _angle_between(an_k, ae_k, f_an, f_ae, v_air)
-            j_prev = k - 1
-            half = 0.5 * (dt_k + f_dt)
-            if dpsi > 1e-12:
-                rate = dpsi / half if half > 1e-12 else 1e3
-                if rate > fine_rate:
-                    fine_rate = rate
-                if grouped:
-                    g = OUT_SIZE + i * RATE_GROUPS + _group(k, n_fine)
-                    if rate > out[g]:
-                        out[g] = rate
-            f_an = an_k
-            f_ae = ae_k
-            f_dt = dt_k
-        total = s_fine[n_fine - 1]
-        j0 = 0 if i == 0 else 1
-        kk = 0
-        for j in range(j0, n_per):
-            target_s = total * j / (n_per - 1.0)
-            while kk < n_fine - 2 and s_fine[kk + 1] < target_s:
-                kk += 1
-            ds = s_fine[kk + 1] - s_fine[kk]
-            if ds > 0.0:
-                f = (target_s - s_fine[kk]) / ds
-            else:
-                f = 0.0
-            if f > 1.0:
-                f = 1.0
-            t = tau_fine[kk] + f * (tau_fine[kk + 1] - tau_fine[kk])
-            qn, qe = _bez_c(c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, t)
-            path[row, COL_N] = qn
-            path[row, COL_E] = qe
-            r_n[row] = qn
-            r_e[row] = qe
-            row += 1
+        # the fine points, each fine segment's length, air velocity and time step, the
+        # arc-length table, and the yaw rates from one segment to the next
+        wind_bad, fine_rate, f_an, f_ae, f_dt = _fine_curve(
+            i, c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, n_fine, b0_f, b1_f, b2_f, b3_f,
+            q_n, q_e, seg_f, fa_n, fa_e, fdt, fok, fx, s_fine, w_n, w_e, v_air, grouped,
+            out, wind_bad, fine_rate, f_an, f_ae, f_dt)
+        row = _resample_curve(i, c0n, c0e, c1n, c1e, c2n, c2e, c3n, c3e, n_per, n_fine,
+                              s_fine, tau_fine, path, r_n, r_e, row)
     n_curve_rows = row
     # straight final approach FAP -> target (FAP row already present)
-    for j in range(1, n_fa):
-        f = j / (n_fa - 1.0)
-        qn = fap[0] + f * (target[0] - fap[0])
-        qe = fap[1] + f * (target[1] - fap[1])
-        path[row, COL_N] = qn
-        path[row, COL_E] = qe
-        r_n[row] = qn
-        r_e[row] = qe
-        row += 1
+    row = _final_rows(fap, target, n_fa, path, r_n, r_e, row)
     n_rows = row
 
     # air velocity and time step per segment (the heading is its direction)
-    t_acc = 0.0
-    path[0, COL_T] = 0.0
-    fa_an = v_air * math.cos(fa_heading)
-    fa_ae = v_air * math.sin(fa_heading)
-    _segments(r_n, r_e, n_rows - 1, w_n, w_e, v_air, seg_r, air_n, air_e, dt_r, ok_r)
-    for k in range(n_rows - 1):
-        seg = seg_r[k]
-        if k >= n_curve_rows - 1:
-            an, ae = fa_an, fa_ae
-            dt = seg / fa_speed
-        elif seg < 1e-9:
-            if k > 0:
-                an, ae = air_n[k - 1], air_e[k - 1]
-            else:  # heading along the ground course
-                an, ae = v_air * course_unit[0], v_air * course_unit[1]
-            dt = 0.0
-        else:
-            an, ae = air_n[k], air_e[k]
-            if ok_r[k] == 0.0:
-                wind_bad += 1.0
-            dt = dt_r[k]
-        air_n[k] = an
-        air_e[k] = ae
-        t_acc += dt
-        path[k + 1, COL_T] = t_acc
-    air_n[n_rows - 1] = fa_an
-    air_e[n_rows - 1] = fa_ae
-    _chords(air_n, air_e, n_rows - 1, v_air, x_r)
+    wind_bad = _air_and_times(r_n, r_e, n_rows, n_curve_rows, w_n, w_e, v_air, fa_speed,
+                              fa_heading, course_unit, seg_r, air_n, air_e, dt_r, ok_r, x_r,
+                              path, wind_bad)
     if headings:
         for k in range(n_rows - 1):
             path[k, COL_PSI] = math.atan2(air_e[k], air_n[k])
         path[n_rows - 1, COL_PSI] = fa_heading
 
-    # yaw rates (step 4 of Sec. II.B) and altitude (Eq. 6); |Δψ| is the angle between
-    # successive air velocities (all of magnitude V)
-    max_rate = 0.0
-    z = z0
-    path[0, COL_Z] = z0
-    psi0_n = v_air * math.cos(psi0)
-    psi0_e = v_air * math.sin(psi0)
-    t_ss_k = 0.0  # constant-airspeed time of row k (path[k, COL_T] before any rewrite)
-    dt_prev_ss = 0.0
-    t_turn = 0.0
-    ci = 0  # curve of row k, k // (n_per - 1) (below the final approach)
-    kl = -1  # row k's index in curve ci, k - ci (n_per - 1)
-    for k in range(n_rows - 1):
-        kl += 1
-        if kl == n_per - 1:
-            kl = 0
-            ci += 1
-        t_ss_next = path[k + 1, COL_T]
-        dt_k = t_ss_next - t_ss_k
-        turn = 0.0
-        if k == 0:
-            dpsi = _angle_between(air_n[0], air_e[0], psi0_n, psi0_e, v_air)
-            rate = 0.0
-            if dpsi > 1e-9:
-                rate = dpsi / (0.5 * dt_k) if dt_k > 1e-9 else 1e3
-                if rate > max_rate:
-                    max_rate = rate
-            turn = dpsi
-            if grouped and rate > out[OUT_SIZE]:
-                out[OUT_SIZE] = rate
-        else:
-            dpsi = _chord_angle(x_r[k])  # _angle_between(air k, air k − 1)
-            dt_half = 0.5 * (dt_prev_ss + dt_k)
-            if dt_half > 1e-9:
-                rate = dpsi / dt_half
-            elif dpsi > 1e-9:
-                rate = 1e3
-            else:
-                rate = 0.0
-            if rate > max_rate:
-                max_rate = rate
-            if grouped:
-                if k >= n_curve_rows - 1:
-                    g = OUT_SIZE + nc * RATE_GROUPS - 1
-                else:
-                    g = OUT_SIZE + ci * RATE_GROUPS + _group(kl, n_per - 1)
-                if rate > out[g]:
-                    out[g] = rate
-            turn = dpsi
-        if turn_polar:
-            dt_new = dt_k
-            r_k = rate
-            if k < n_curve_rows - 1 and rate > 0.0 and dt_k > 0.0:
-                dn = path[k + 1, COL_N] - path[k, COL_N]
-                de = path[k + 1, COL_E] - path[k, COL_E]
-                seg = _norm(dn, de)
-                gn = dn / seg
-                ge = de / seg
-                vg_ss = seg / dt_k
-                for _it in range(2):
-                    _an, _ae, vg, ok = _air_velocity(gn, ge, w_n, w_e,
-                                                     _polar(r_k, v_air, vh1, vh2, rate_cap))
-                    if not ok:
-                        vg = 0.1
-                    r_k = rate * vg / vg_ss
-                dt_new = seg / vg
-            t_turn += dt_new
-            path[k + 1, COL_T] = t_turn
-            z = z - _polar(r_k, v_z, vz1, vz2, rate_cap) * dt_new
-        else:
-            z = z - v_z * dt_k - k_yr * turn
-        path[k + 1, COL_Z] = z
-        dt_prev_ss = dt_k
-        t_ss_k = t_ss_next
+    # yaw rates (step 4 of Sec. II.B) and altitude (Eq. 6)
+    max_rate = _yaw_and_altitude(n_rows, n_curve_rows, nc, n_per, air_n, air_e, x_r, path,
+                                 out, grouped, psi0, v_air, v_z, k_yr, z0, w_n, w_e,
+                                 turn_polar, vh1, vh2, vz1, vz2, rate_cap)
 
     # terrain clearance of every sample at its predicted altitude
-    min_margin = 1e30
-    min_clear = 1e30
-    for k in range(n_rows - 1):
-        zk = path[k, COL_Z]
-        h = bilinear_height(heights, h_n0, h_e0, h_dn, h_de, path[k, COL_N], path[k, COL_E])
-        if math.isnan(h):
-            margin = -1e3
-            c = -1e3
-        else:
-            c = zk - h
-            req = min(buffer_m, 0.5 * max(zk, 0.0)) - z_r
-            margin = c - req
-        if margin < min_margin:
-            min_margin = margin
-        if k < n_curve_rows and c < min_clear:
-            min_clear = c
+    min_margin, min_clear = _clearance(path, n_rows, n_curve_rows, heights, h_n0, h_e0,
+                                       h_dn, h_de, buffer_m, z_r)
 
     z_final = path[n_rows - 1, COL_Z]
     z_miss = abs(z_final)
