@@ -500,7 +500,7 @@ def _other_fap(state: GuidanceState, prob: PlanningProblem, previous: Plan | Non
     return None
 
 
-def _no_fallback(kind: str, margin_m: float) -> bool:
+def no_fallback(kind: str, margin_m: float) -> bool:
     """``fallback_if`` of a call whose fallback would be discarded: none wanted."""
     return False
 
@@ -524,7 +524,7 @@ def _plan_with_reserve(state, target_ne, wind_ne, params, config, terrain, previ
     # only a Bézier plan from the lower state is used: its fallback is not computed
     p = _plan(low, target_ne, wind_ne, params,
               dataclasses.replace(cfg, fap_adapt=False) if cfg.fap_adapt else cfg, terrain,
-              previous, quick, use_native, approach_wind_ne, 0.0, None, _no_fallback)
+              previous, quick, use_native, approach_wind_ne, 0.0, None, no_fallback)
     if p is not None and p.kind == PlanKind.BEZIER:
         shift = state.altitude_m - low.altitude_m
         return dataclasses.replace(p, path=dataclasses.replace(

@@ -243,6 +243,7 @@ class Flight(ReplanStages, ReleaseStages):
             self._event(0.0, EventKind.FALLBACK_ENTRY, first.kind)
         self.a_lp = lp_gain(self.dt, self.g.tracking.crab_filter_s)
         self.a_ct = lp_gain(self.dt, self.g.tracking.cross_track_filter_s)
+        self.a_mean = lp_gain(self.dt, self.g.glide.homing_mean_filter_s)
         self._phase(0.0, "terminal", "hand-off to terminal guidance", st0.north_m,
                     st0.east_m, st0.altitude_m)
 
@@ -439,7 +440,7 @@ class Flight(ReplanStages, ReleaseStages):
                 a.v_air = float(np.interp(s.glide_ds, ds_, vh_))
         gl = self.g.glide
         if gl.homing_gust_reversion:
-            low_pass(s.wind_mean, self.est.estimate(), lp_gain(self.dt, gl.homing_mean_filter_s))
+            low_pass(s.wind_mean, self.est.estimate(), self.a_mean)
         if s.homing:
             # the homing law sets the yaw and both brakes (GlideSettings.homing_wind_ratio)
             cmd = self._homing(nav)

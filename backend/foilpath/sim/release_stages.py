@@ -98,6 +98,7 @@ class ReleaseStages:
         self.a_lp = lp_gain(dt, g.tracking.crab_filter_s)
         self.a_ct = lp_gain(dt, g.tracking.cross_track_filter_s)
         self.a_slow = lp_gain(dt, WIND_FILTER_S)
+        self.a_mean = lp_gain(dt, g.glide.homing_mean_filter_s)
 
     def _handoff(self, t: float, state: GuidanceState, plan: Plan, reason: str) -> None:
         """Terminal guidance takes over at ``t`` from ``state`` with ``plan`` (its initial

@@ -13,6 +13,7 @@ import time
 
 from ..guidance.fallback import altitude_margin, dubins_fallback, into_wind_fallback
 from ..guidance.plan import GuidanceState, PlanKind
+from ..guidance.planner import no_fallback
 from .loop_state import Nav
 from .reference import predict_state
 from .results import EventKind, ReplanReason
@@ -26,11 +27,6 @@ longer than Eq. 12's direct turn and glide)."""
 
 FLOWN_BY_PERIODIC = (PlanKind.BEZIER, PlanKind.DRIFT)
 """Plan kinds refreshed by the periodic replan (and warm-started from)."""
-
-
-def _no_fallback(kind: str, margin_m: float) -> bool:
-    """``fallback_if`` of a planner call that flies only a Bézier plan."""
-    return False
 
 
 class ReplanStages:
@@ -128,7 +124,7 @@ class ReplanStages:
             return False
         # only a Bézier plan is used: the fallback is not computed (``fallback_if``)
         newp = self._solve(s.t, pred, ReplanReason.DUBINS_EXIT, None,
-                           fallback_if=_no_fallback)
+                           fallback_if=no_fallback)
         if newp is None or newp.kind != PlanKind.BEZIER:
             return False
         s.last_replan = s.last_plan_made = s.t
