@@ -9,6 +9,7 @@ planner: median 1.05 s, mean 1.32 s (Fowler & Rogers 2014, Sec. IV.B).  With
 from __future__ import annotations
 
 import collections
+import os
 import sys
 import time
 from pathlib import Path
@@ -236,7 +237,9 @@ def fap_study(n_wide: int = 300, seed: int = 2032) -> None:
     path with the paper's 60 ft final approach.  Printed per corpus: how many of those
     get a Bézier plan with the profile's FAP and ``fap_adapt`` off (before), on (after),
     and with the FAP pinned to 60 ft; the solve times of the profile with and without
-    the adaptation; and the FAP lengths the adaptive plans used."""
+    the adaptation; and the FAP lengths the adaptive plans used.  Also with the chains
+    seeded from the Dubins path (``dubins_seeds``), alone and with ``fap_adapt``;
+    ``FAP_ONLY`` (comma-separated labels) runs only those configurations."""
     import dataclasses
 
     from corpus import wide
@@ -253,7 +256,13 @@ def fap_study(n_wide: int = 300, seed: int = 2032) -> None:
     cfgs = {"before (fap_adapt off)": dataclasses.replace(prof, fap_adapt=False),
             "after (fap_adapt on)": dataclasses.replace(prof, fap_adapt=True),
             "60 ft pinned": dataclasses.replace(prof, fap_distance_m=FAP_PAPER_M,
-                                                fap_time_s=0.0, fap_adapt=False)}
+                                                fap_time_s=0.0, fap_adapt=False),
+            "Dubins seeds": dataclasses.replace(prof, fap_adapt=False, dubins_seeds=True),
+            "fap_adapt + seeds": dataclasses.replace(prof, fap_adapt=True,
+                                                     dubins_seeds=True)}
+    if os.environ.get("FAP_ONLY"):  # e.g. FAP_ONLY="fap_adapt + seeds,Dubins seeds"
+        keep = os.environ["FAP_ONLY"].split(",")
+        cfgs = {k: v for k, v in cfgs.items() if k in keep or k == "60 ft pinned"}
     pinned = cfgs["60 ft pinned"]
     corpora = {f"wide seed {seed}": wide(n_wide, params, seed=seed),
                "paper-like": paper_like(300, params)}

@@ -23,8 +23,10 @@ WIND = (1.125003937360896, 1.0623253837003843)  # 1.55 m/s: the 4 s approach is 
 
 
 def profile_config(**over) -> PlannerConfig:
+    """The ``foilpath`` profile's planner without the Dubins seeds (their own tests:
+    test_dubins_seeds.py), so that what is measured here is the adaptation alone."""
     _, planner = profile_defaults("foilpath")
-    return dataclasses.replace(PlannerConfig(**planner), **over)
+    return dataclasses.replace(PlannerConfig(**planner), **{"dubins_seeds": False, **over})
 
 
 def test_shorter_final_approach_is_tried_before_the_circle():
@@ -58,7 +60,8 @@ def test_no_effect_with_the_papers_final_approach():
         b.kind, b.n_curves, b.evaluations, b.reason)
     if a.kind == "bezier":
         assert a.fap_length_m == pytest.approx(FAP_PAPER_M)
-    assert not PlannerConfig().fap_adapt  # off by default (plan.py: measured why)
+    assert not PlannerConfig().fap_adapt  # off in the dataclass: 60 ft, nothing to adapt
+    assert profile_defaults("foilpath")[1]["fap_adapt"]  # on in the foilpath profile
 
 
 def test_fap_lengths():

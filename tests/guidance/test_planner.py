@@ -205,9 +205,10 @@ def test_grouped_rate_constraints_find_detours_the_single_max_misses(state, wind
     """One yaw-rate constraint per third of each curve (PlannerConfig default) gives
     COBYLA a usable linear model where one constraint on max |ψ̇| does not; the plan
     found still meets the paper's bound when re-checked independently."""
+    # the tiers alone (no Dubins seeds, which also find these): like against like
     single = plan(state, (0.0, 0.0), wind, PARAMS,
-                  PlannerConfig(grouped_rate_constraints=False))
-    grouped = plan(state, (0.0, 0.0), wind, PARAMS, PlannerConfig())
+                  PlannerConfig(grouped_rate_constraints=False, dubins_seeds=False))
+    grouped = plan(state, (0.0, 0.0), wind, PARAMS, PlannerConfig(dubins_seeds=False))
     assert single.kind == "circle"
     assert grouped.kind == "bezier" and grouped.n_curves >= 2
     assert grouped.predicted_miss_m < PlannerConfig().z_r_m

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from ..geometry import bezier
+from ..geometry.dubins import dubins_shortest
 from .plan import (
     Plan,
 )
@@ -98,6 +99,88 @@ def energy_guesses(prob: PlanningProblem, margin_m: float) -> list[tuple[str, in
         out.append(("bezier3-racetrack", 3,
                     np.array([arm, arm, 1.5 * c, 1.5 * c, arm, arm, j1[0], j1[1], th_down,
                               j2[0], j2[1], th_down + math.pi])))
+    return out
+
+
+DUBINS_SEED_ATTEMPT_EVALS = 400
+"""Evaluation cap of one attempt from a Dubins seed (:func:`dubins_seeds`; on the wide
+corpus the accepted ones took 68-289)."""
+
+DUBINS_SEED_RADII = (1.05, 1.15)
+"""Turn radii of the Dubins paths the seeds are laid on, in V_ss / ψ̇_max: a cubic
+through a circular arc has a curvature that varies about the arc's, so a path at the
+vehicle's own radius gives curves slightly beyond ψ̇_max."""
+
+
+def dubins_seeds(prob: PlanningProblem, arrival_time_s: float) -> list[tuple[str, int, np.ndarray]]:
+    """Chains laid on the shortest Dubins path to the FAP (not in the paper).
+
+    In the air frame the FAP drifts at −W; :func:`foilpath.guidance.fap_reach.fap_reach`
+    finds the earliest arrival time t at which the shortest Dubins path (radius
+    V_ss / ψ̇_max) to the drifted FAP, on the final-approach heading, can be flown.  For
+    each radius of :data:`DUBINS_SEED_RADII` the path to the FAP drifted for t (later, in
+    0.5 s steps, until the wider path fits) is mapped back to the ground frame (each point
+    moved by W s / V_ss at arc length s; the heading becomes the ground course), and two
+    decision vectors are read off it:
+
+    * N_C = 3, one curve per Dubins segment: junctions at the segment ends, arms of a
+      straight segment a third of its length, of an arc of angle θ the cubic
+      approximation (4/3) tan(θ/4) ρ (θ capped at 3 rad);
+    * N_C = 2, the junction halfway along the middle segment.
+
+    The Dubins path is the shortest there is; COBYLA lengthens the seeded chain to spend
+    the height left over.
+
+    Parameters
+    ----------
+    prob : PlanningProblem
+    arrival_time_s : float
+        t of ``fap_reach`` (s): its earliest arrival at the FAP.
+
+    Returns
+    -------
+    list of (tier, N_C, x0)
+        N_C = 3 and 2 for the first radius, then for the second; those with more curves
+        than ``config.max_curves`` are left out.
+    """
+    p = prob.params
+    v, om = p.v_ss_mps, p.yaw_rate_max_rad_s
+    w = np.asarray(prob.wind, dtype=float)
+    start = (float(prob.start[0]), float(prob.start[1]))
+    out = []
+    for scale in DUBINS_SEED_RADII:
+        rho = scale * v / om
+        t = float(arrival_time_s)
+        for _ in range(40):
+            goal = prob.fap - w * t
+            path = dubins_shortest(start, prob.heading_rad, (float(goal[0]), float(goal[1])),
+                                   prob.final_heading_rad, rho)
+            if path.length_m <= v * t:
+                break
+            t += 0.5
+
+        def ground(s: float, path=path) -> tuple:
+            ne, psi = path.pose_at(s)
+            g = ne + w * s / v
+            return g, math.atan2(v * math.sin(psi) + w[1], v * math.cos(psi) + w[0])
+
+        def arm(length: float, letter: str, rho=rho) -> float:
+            if letter == "S":
+                return max(length / 3.0, 1.0)
+            return max(4.0 / 3.0 * math.tan(min(length / rho, 3.0) / 4.0) * rho, 1.0)
+
+        seg = path.segment_lengths_m
+        a = [arm(seg[i], path.word[i]) for i in range(3)]
+        (j1, c1), (j2, c2) = ground(seg[0]), ground(seg[0] + seg[1])
+        if prob.config.max_curves >= 3:
+            out.append((f"dubins3-{scale:.2f}", 3,
+                        np.array([a[0], a[0], a[1], a[1], a[2], a[2],
+                                  j1[0], j1[1], c1, j2[0], j2[1], c2])))
+        if prob.config.max_curves >= 2:
+            jm, cm = ground(seg[0] + 0.5 * seg[1])
+            out.append((f"dubins2-{scale:.2f}", 2,
+                        np.array([a[0] + seg[1] / 6.0, 0.5 * a[1] + 1.0, 0.5 * a[1] + 1.0,
+                                  a[2] + seg[1] / 6.0, jm[0], jm[1], cm])))
     return out
 
 

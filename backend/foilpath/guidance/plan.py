@@ -187,11 +187,26 @@ class PlannerConfig:
         (:data:`FAP_PAPER_M`), the planner tries shorter ones (halfway, then 60 ft) before
         it falls back; when it is shorter (the 4 s rule in a strong wind), it tries 60 ft;
         the plan's ``fap_length_m`` says which it used.  No effect with the paper's
-        final approach of 60 ft.  Off by default, in both profiles:
-        on, the ``foilpath`` profile gets a Bézier plan for more states (docs/benchmarks.md,
-        "The adaptive final approach"), but in the closed loop a plan on a shortened final
-        landed worse than the circle-and-retry it replaced on a pinned draw (paper-flat
-        seed 2014 run 93: 10.4 m, 130° off the wind, against 3.2 m, 40°).
+        final approach of 60 ft (the dataclass default, off).  On in the ``foilpath``
+        profile: with ``dubins_seeds`` it gives a Bézier plan to 96 % of the wide corpus's
+        states reachable via the FAP (88 % without either), and over 800 paired
+        ``paper-flat`` flights it moved CEP50 / CEP90 by +0.06 / −0.10 m, within the
+        bootstrap intervals (docs/benchmarks.md, "Chains seeded from the Dubins path");
+        on one pinned draw a plan on a shortened final lands worse than the
+        circle-and-retry (seed 2014 run 93: 10.4 m against 3.2 m).
+    dubins_seeds : bool
+        On: when every tier has failed with a positive Eq. 12 margin and the FAP-aware
+        bound finds a path via the FAP (:func:`foilpath.guidance.fap_reach.fap_reach`),
+        chains seeded from that shortest Dubins path are tried before the fallback
+        (``guesses.dubins_seeds``: N_C = 3 with one curve per Dubins segment, and N_C = 2,
+        at turn radii 1.05 and 1.15 V_ss / ψ̇_max), with their own evaluation budget
+        ``dubins_seed_evals``.  The paper's tiers find no path for such states when the
+        height to spare over the shortest path is small (docs/benchmarks.md, "Chains
+        seeded from the Dubins path").  On by default (Foilpath); off: the fallback at
+        once, as in the paper (the ``paper`` profile).
+    dubins_seed_evals : int
+        Evaluation budget of those seeds, over all of them (each attempt at most
+        ``guesses.DUBINS_SEED_ATTEMPT_EVALS``).
     terrain_best_effort : bool
         On (Foilpath): when the Dubins fallback's path to the target would come down on
         ground more than the strike height above the target's
@@ -232,6 +247,8 @@ class PlannerConfig:
                                               disperse=True)
     terrain_best_effort: bool = setting(True)
     fap_adapt: bool = setting(False)
+    dubins_seeds: bool = setting(True)
+    dubins_seed_evals: int = setting(1600, ge=10, le=100_000)
 
     def __post_init__(self) -> None:
         if not (1.0 <= self.yaw_rate_margin < 10.0):

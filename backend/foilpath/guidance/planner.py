@@ -31,7 +31,13 @@ from . import cost as K
 from . import memo, native
 from .fallback import altitude_margin, circle_fallback, dubins_fallback, into_wind_fallback
 from .fap_reach import REACH_SLACK_M, FapReach, fap_reach
-from .guesses import energy_guesses, initial_guesses, warm_start_guess
+from .guesses import (
+    DUBINS_SEED_ATTEMPT_EVALS,
+    dubins_seeds,
+    energy_guesses,
+    initial_guesses,
+    warm_start_guess,
+)
 from .high_wind import continuation_hint, drift_plan
 from .plan import (
     FAP_PAPER_M,
@@ -432,6 +438,10 @@ def _plan(state: GuidanceState, target_ne, wind_ne, params: KinematicParams,
             timed_out=run.timed_out or free.timed_out,
             solve_time_s=time.perf_counter() - t_start,
             reason=f"{free.reason}; none within the downwind bound")
+    seeded = _seeded(prob, checks, run, deadline, use_native)
+    if seeded is not None:
+        return run.finish(seeded, t_start, altitude_margin_m=checks.margin_if_known(),
+                          timed_out=run.timed_out)
     if (cfg.fap_adapt and fap_lengths(prob.fap_distance_m)
             and checks.margin() >= 0.0):
         # no Bézier path with the profile's final approach: shorter ones, down to 60 ft,
@@ -490,6 +500,8 @@ def _other_fap(state: GuidanceState, prob: PlanningProblem, previous: Plan | Non
                             use_native, None)
         run.attempts.extend(part.attempts)
         run.timed_out = run.timed_out or part.timed_out
+        if accepted is None:
+            accepted = _seeded(sub, checks, run, deadline, use_native)
         if accepted is not None:
             verb = "shortened" if length < prob.fap_distance_m else "lengthened"
             return dataclasses.replace(
@@ -498,6 +510,29 @@ def _other_fap(state: GuidanceState, prob: PlanningProblem, previous: Plan | Non
                 extras={**accepted.extras, "fap_adapted": True,
                         "fap_attempts_from": before})
     return None
+
+
+def _seeded(prob: PlanningProblem, checks: _MarginChecks, run: _TierRun, deadline: float,
+            use_native: bool | None) -> Plan | None:
+    """``dubins_seeds``: after every tier failed, with a positive Eq. 12 margin and a path
+    via the FAP by the FAP-aware bound, the chains of :func:`.guesses.dubins_seeds` with
+    their own budget (``dubins_seed_evals``, each attempt at most
+    ``DUBINS_SEED_ATTEMPT_EVALS``); their attempts are added to ``run``'s.  The accepted
+    Bézier plan or None."""
+    cfg = prob.config
+    if not cfg.dubins_seeds or checks.margin() < 0.0:
+        return None
+    reach = checks.reach()
+    if not reach.reachable:
+        return None
+    sub = dataclasses.replace(prob, config=dataclasses.replace(
+        cfg, max_evals=DUBINS_SEED_ATTEMPT_EVALS, max_total_evals=cfg.dubins_seed_evals))
+    part = _TierRun(record=None)
+    accepted = part.fly(sub, dubins_seeds(prob, reach.arrival_time_s), deadline,
+                        use_native, None)
+    run.attempts.extend(part.attempts)
+    run.timed_out = run.timed_out or part.timed_out
+    return accepted
 
 
 def no_fallback(kind: str, margin_m: float) -> bool:
@@ -520,10 +555,12 @@ def _plan_with_reserve(state, target_ne, wind_ne, params, config, terrain, previ
     # the final approach is shortened (fap_adapt) only once neither the reserve nor the
     # full height has a plan with the profile's: measured on paper-flat draws, a plan
     # with the reserve on a shortened final lands worse than one without the reserve on
-    # the full final (the glide-slope brake needs the leg to spend the reserve on)
+    # the full final (the glide-slope brake needs the leg to spend the reserve on); the
+    # Dubins seeds likewise come after the full height's tiers
     # only a Bézier plan from the lower state is used: its fallback is not computed
-    p = _plan(low, target_ne, wind_ne, params,
-              dataclasses.replace(cfg, fap_adapt=False) if cfg.fap_adapt else cfg, terrain,
+    low_cfg = (dataclasses.replace(cfg, fap_adapt=False, dubins_seeds=False)
+               if cfg.fap_adapt or cfg.dubins_seeds else cfg)
+    p = _plan(low, target_ne, wind_ne, params, low_cfg, terrain,
               previous, quick, use_native, approach_wind_ne, 0.0, None, no_fallback)
     if p is not None and p.kind == PlanKind.BEZIER:
         shift = state.altitude_m - low.altitude_m

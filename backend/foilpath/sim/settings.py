@@ -503,7 +503,7 @@ before the FAP, 0.1 per metre above the plan; steering priority over both brakes
 homing approach in a wind estimate from 0.35 V_ss on)."""
 
 FOILPATH_PLANNER = {"fap_distance_m": 30.0, "fap_time_s": 4.0, "downwind_excursion_gain": 4.0,
-                    "downwind_excursion_min_m": 4.0, **SHARED_PLANNER}
+                    "downwind_excursion_min_m": 4.0, "fap_adapt": True, **SHARED_PLANNER}
 """The ``foilpath`` profile's planner: a final approach of 4 s into the planning wind,
 at most 30 m (the paper's 60 ft = 18.3 m leaves the glide-slope brake too short a leg to
 spend the reserve on in light wind; a fixed 30 m takes 40 s in a 0.9 V_ss wind, more
@@ -512,7 +512,8 @@ target and the reserve, up to 30.4 m, is spent there by the glide-slope brake, b
 onto the target in a headwind above the braked airspeed); the curves run at most
 max(4 m, 4 (V_ss − W)²) downwind of the FAP (54 m at 0.5 V_ss, 9 m at 0.8 V_ss): a plan
 that burns its height downwind of the target in a strong wind is the one a strengthening
-gust leaves short of it)."""
+gust leaves short of it); when no tier finds a path with that final approach, the paper's
+60 ft or one between is tried (``fap_adapt``, with the planner's ``dubins_seeds``)."""
 
 
 def profile_defaults(profile: str) -> tuple[dict, dict]:
@@ -541,5 +542,5 @@ def profile_defaults(profile: str) -> tuple[dict, dict]:
                  "glide_homing_wind_ratio": 0.0},
                 {"drop_zone_guesses": False, "reach_rule": "eq12", "high_wind_mode": "paper",
                  "fap_aware_fallback": False, "terrain_best_effort": False,
-                 **SHARED_PLANNER})
+                 "dubins_seeds": False, **SHARED_PLANNER})
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
