@@ -1,5 +1,6 @@
 """Closed-loop flights on the 6DOF plant (Fowler & Rogers 2014, Sec. II.D, III, IV.A)."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -140,3 +141,40 @@ def test_planning_wind_is_the_low_passed_estimate(monkeypatch):
         assert n_calls >= 5
         if tf > 0:  # not the raw estimate: the filter lags the gusts
             assert abs(x[0] - w[0]) + abs(x[1] - w[1]) > 1e-3
+
+
+def test_periodic_refreshes_of_a_bezier_plan_run_the_tiers_alone(monkeypatch):
+    """The first plan and the event replans may use the searches after the planner's
+    tiers (``PlannerConfig.dubins_seeds``, ``fap_adapt``); a periodic refresh of a Bézier
+    plan, which keeps that plan when it finds none, runs without them (they added 71 % to
+    bench-release's COBYLA evaluations; docs/benchmarks.md)."""
+    import foilpath.sim.closed_loop as cl
+    from foilpath.campaign.montecarlo import make_run_scenario
+    from foilpath.campaign.spec import load_campaign, parse_campaign
+
+    camp = parse_campaign(load_campaign("paper-flat").with_overrides(seed=2014).to_json(),
+                          "refresh")
+    setup = build(make_run_scenario(camp, 0, "bezier"))
+    assert setup.planner.dubins_seeds and setup.planner.fap_adapt
+    calls = []
+    real = cl.bezier_plan
+
+    def spy(state, target, w, params, config, *a, **k):
+        keep = k.get("fallback_if")
+        periodic = getattr(keep, "__name__", "") == "_periodic_fallback_if"
+        p = real(state, target, w, params, config, *a, **k)
+        calls.append((periodic, k.get("previous"), config))
+        return p
+
+    monkeypatch.setattr(cl, "bezier_plan", spy)
+    flight = cl.Flight(setup)
+    while flight.step():
+        pass
+    first = calls[0]
+    assert not first[0] and first[2].dubins_seeds and first[2].fap_adapt
+    refreshes = [c for c in calls if c[0] and c[1] is not None and c[1].kind == "bezier"]
+    assert refreshes, "the draw makes periodic refreshes of its Bézier plan"
+    assert all(not c[2].dubins_seeds and not c[2].fap_adapt for c in refreshes)
+    # everything else about the planner is the flight's own
+    assert dataclasses.replace(refreshes[0][2], dubins_seeds=True, fap_adapt=True) == \
+        flight.planner_cfg

@@ -84,7 +84,11 @@ PLANNER = dataclasses.replace(PlannerConfig(**FOILPATH_PLANNER), dubins_seeds=Fa
 
 def _fly(seed, i, state, wind, reserve=0.0, mode=None):
     g = GuidanceSettings()
-    g = dataclasses.replace(g, glide=dataclasses.replace(g.glide, homing_gust_reserve=reserve))
+    # the glide settings these drops were measured with: no reversion, the reserve from
+    # 0.9 V_ss (the defaults since are the reversion on, from 1.0 V_ss: docs/benchmarks.md)
+    g = dataclasses.replace(g, glide=dataclasses.replace(
+        g.glide, homing_gust_reserve=reserve, homing_gust_reversion=False,
+        homing_gust_wind_ratio=0.9))
     if mode is not None:
         g = dataclasses.replace(g, replanning=dataclasses.replace(
             g.replanning, turbulent_high_wind_mode=mode))

@@ -200,7 +200,10 @@ class PlannerConfig:
         chains seeded from that shortest Dubins path are tried before the fallback
         (``guesses.dubins_seeds``: N_C = 3 with one curve per Dubins segment, and N_C = 2,
         at turn radii 1.05 and 1.15 V_ss / ψ̇_max), with their own evaluation budget
-        ``dubins_seed_evals``.  The paper's tiers find no path for such states when the
+        ``dubins_seed_evals`` (the closed loop's periodic refreshes of a Bézier plan,
+        which keep it when they find none, run without the seeds and ``fap_adapt``:
+        ``sim.closed_loop.Flight.refresh_cfg``).  The paper's tiers find no path for
+        such states when the
         height to spare over the shortest path is small (docs/benchmarks.md, "Chains
         seeded from the Dubins path").  On by default (Foilpath); off: the fallback at
         once, as in the paper (the ``paper`` profile).

@@ -166,6 +166,14 @@ class Flight(ReplanStages, ReleaseStages):
         if (mode != "planner" and mode != fs.planner.high_wind_mode and fs.release is None
                 and along_wind_sigma_mps(fs.gusts, fs.state.altitude_m) > 0.0):
             self.planner_cfg = dataclasses.replace(fs.planner, high_wind_mode=mode)
+        # a periodic refresh of a Bézier plan keeps it when it finds none: it runs the
+        # tiers alone, not the searches after them (PlannerConfig.dubins_seeds, fap_adapt:
+        # in the near-ground refreshes of bench-release's flights they add 71 % to the
+        # COBYLA evaluations and find nothing; docs/benchmarks.md)
+        self.refresh_cfg = (dataclasses.replace(self.planner_cfg, dubins_seeds=False,
+                                                fap_adapt=False)
+                            if self.planner_cfg.dubins_seeds or self.planner_cfg.fap_adapt
+                            else self.planner_cfg)
         self.hf_args = fs.terrain.kernel_args
         st0 = fs.state
         self.phases: list[PhaseRecord] = []
@@ -265,11 +273,13 @@ class Flight(ReplanStages, ReleaseStages):
 
     def _solve(self, t_now: float, state: GuidanceState, reason: ReplanReason,
                previous: Plan | None, quick: bool = False,
-               fallback_if=None) -> Plan | None:
+               fallback_if=None, extra_searches: bool = True) -> Plan | None:
         """A plan from ``state`` in the planning wind (the newest estimate, low-passed
         when ``plan_wind_filter_s`` > 0; not yet logged); None when a quick periodic
         refresh found nothing better than the plan being flown, or the Bézier planner
-        found no plan and ``fallback_if`` declined its fallback (``plan``'s argument)."""
+        found no plan and ``fallback_if`` declined its fallback (``plan``'s argument).
+        ``extra_searches`` False: the planner without the searches after its tiers
+        (:attr:`refresh_cfg`)."""
         fs = self.fs
         w_plan = self._plan_wind()
         if self.g.method == "baseline":
@@ -285,7 +295,8 @@ class Flight(ReplanStages, ReleaseStages):
             reserve = (self.g.glide.reserve_height_m(kin.v_ss_mps, kin.v_z_mps,
                                                      math.hypot(*w_plan))
                        if self.polar is not None else 0.0)
-            p = bezier_plan(state, self.target, w_plan, kin, self.planner_cfg, fs.terrain,
+            cfg = self.planner_cfg if extra_searches else self.refresh_cfg
+            p = bezier_plan(state, self.target, w_plan, kin, cfg, fs.terrain,
                             previous=previous, quick=quick, approach_wind_ne=app,
                             reserve_m=reserve, fallback_if=fallback_if)
             if p is None:

@@ -171,7 +171,10 @@ class ReplanStages:
         # (periodic_fallback; the test below): the others are not computed
         keep = (self._periodic_fallback_if
                 if reason == ReplanReason.PERIODIC and not regime_changed else None)
-        newp = self._solve(s.t, pred, reason, prev, quick=quick, fallback_if=keep)
+        # a periodic refresh that keeps a Bézier plan when it finds none runs the tiers
+        # alone; one made while circling searches on (the seeds, other final approaches)
+        newp = self._solve(s.t, pred, reason, prev, quick=quick, fallback_if=keep,
+                           extra_searches=keep is None or kind != PlanKind.BEZIER)
         s.last_replan = s.t
         if newp is None or (reason == ReplanReason.PERIODIC and not regime_changed
                             and newp.kind not in FLOWN_BY_PERIODIC

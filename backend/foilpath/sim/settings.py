@@ -341,7 +341,9 @@ class GlideSettings:
         gust that strengthens the wind by k σ_u for the rest of the descent still lands
         on the target instead of downwind of it.  0: off.
     homing_gust_wind_ratio : float
-        The wind estimate, in V_ss, from which ``homing_gust_reserve`` applies.
+        The wind estimate, in V_ss, from which ``homing_gust_reserve`` and
+        ``homing_gust_reversion`` apply (1.0: where the vehicle facing the wind can no
+        longer advance; 0.9 was measured too, docs/benchmarks.md).
     homing_gust_release_m : float
         The reserve is scaled by (1 − this / h)⁺, h the height above the ground (m): it
         is released as the vehicle comes down to this height, where Eq. K3 starts to hold
@@ -356,9 +358,11 @@ class GlideSettings:
         t_go = h / V_z it averages w̄ + (w − w̄) (1 − e^(−x)) / x with x = t_go / τ
         (the mean of a first-order Gauss-Markov process's conditional expectation,
         e.g. Gelb 1974, Table 3.8-1); w̄ is the estimate low-passed over
-        ``homing_mean_filter_s``.  Off (the default): the wind now.  On the issue-32
-        high-wind set it takes the max from 74.6 to 57.1 m, but it costs on paper-flat
-        (seed 2014 CEP90 15.47 to 17.00 m; docs/benchmarks.md).
+        ``homing_mean_filter_s``.  Off: the wind now.  On by default: on the issue-32
+        high-wind set (with the Dubins seeds and the adaptive final approach) it takes
+        the pooled p90 from 30.9 to 24.1 m and the max from 73.4 to 57.1 m, and over 800
+        paired ``paper-flat`` draws it costs +0.04 m of CEP50 and +0.09 m of CEP90, within
+        the bootstrap intervals (docs/benchmarks.md, "bench-highwind").
     homing_mean_filter_s : float
         Time constant of the mean wind w̄ of ``homing_gust_reversion``, s.
     homing_max_height_m : float
@@ -384,10 +388,10 @@ class GlideSettings:
     homing_back: float = setting(0.1, ge=0.0, le=10.0, disperse=True)
     homing_max_height_m: float = setting(0.0, unit="m", ge=0.0, le=10_000.0, disperse=True)
     homing_gust_reserve: float = setting(0.0, ge=0.0, le=5.0, disperse=True)
-    homing_gust_wind_ratio: float = setting(0.9, ge=0.0, le=5.0, disperse=True)
+    homing_gust_wind_ratio: float = setting(1.0, ge=0.0, le=5.0, disperse=True)
     homing_gust_release_m: float = setting(35.0, unit="m", ge=0.0, le=1000.0, disperse=True)
-    homing_gust_reversion: bool = setting(False)
-    homing_mean_filter_s: float = setting(30.0, unit="s", gt=0.0, le=600.0, disperse=True)
+    homing_gust_reversion: bool = setting(True)
+    homing_mean_filter_s: float = setting(120.0, unit="s", gt=0.0, le=600.0, disperse=True)
 
     def reserve_height_m(self, v_ss_mps: float, v_z_mps: float, wind_mps: float) -> float:
         """The energy reserve planned into a Bézier plan in a wind of ``wind_mps``, m."""
