@@ -23,10 +23,6 @@ def _fly(seed: int, index: int, **guidance):
     # most of these flights over first; docs/benchmarks.md)
     doc["base"].setdefault("guidance", {}).update({"glide_homing_wind_ratio": 0.0,
                                                    **guidance})
-    # and before the Dubins seeds and the adaptive final approach, which give some of
-    # these draws a Bézier plan where the tiers found none (seed 78 run 122 then never
-    # flies the Dubins refreshes this file is about; docs/benchmarks.md)
-    doc["base"].setdefault("planner", {}).update({"dubins_seeds": False, "fap_adapt": False})
     return simulate(build(make_run_scenario(parse_campaign(doc, "dubins"), index, "bezier")))
 
 

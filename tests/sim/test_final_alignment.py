@@ -56,12 +56,6 @@ def test_alignment_lands_light_wind_draws_into_the_wind():
     rel, miss = {}, {}
     for h in (0.0, 10.0):
         doc["base"].setdefault("guidance", {}).update({"align_height_m": h})
-        # the planner these draws were measured with: with the adaptive final approach
-        # and the Dubins seeds (the defaults since) run 93 lands 10.4 m off and 130° off
-        # the wind on a shortened final and run 165 12.2 m off, a cost measured and
-        # reported with them (docs/benchmarks.md, "Chains seeded from the Dubins path")
-        doc["base"].setdefault("planner", {}).update({"dubins_seeds": False,
-                                                      "fap_adapt": False})
         camp = parse_campaign(doc, "align")
         rel[h], miss[h] = [], []
         for i in (4, 93, 165, 166):

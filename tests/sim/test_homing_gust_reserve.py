@@ -38,9 +38,9 @@ from foilpath.environment.gusts import PaperGustConfig, along_wind_sigma_mps
 from foilpath.environment.sensors import SensorConfig
 from foilpath.environment.terrain import Heightfield
 from foilpath.environment.wind import SteadyWind
-from foilpath.guidance.plan import GuidanceState, PlannerConfig
+from foilpath.guidance.plan import GuidanceState
 from foilpath.sim.closed_loop import FlightSetup, simulate
-from foilpath.sim.settings import FOILPATH_PLANNER, GuidanceSettings
+from foilpath.sim.settings import GuidanceSettings
 from foilpath.units import FT
 
 # (corpus seed, drop, hand-off (north, east, altitude, heading), wind (w_n, w_e)), drawn by
@@ -75,13 +75,6 @@ def test_along_wind_sigma_of_each_gust_model():
         along_wind_sigma_mps("moderate", 30.0)
 
 
-# the planner these drops were measured with (before the Dubins seeds and the adaptive
-# final approach, the profile's defaults since: with them drop 3204/5 lands 24.7 m off
-# under Sec. II.E against 42.1 m under the drift approach; docs/benchmarks.md)
-PLANNER = dataclasses.replace(PlannerConfig(**FOILPATH_PLANNER), dubins_seeds=False,
-                              fap_adapt=False)
-
-
 def _fly(seed, i, state, wind, reserve=0.0, mode=None):
     g = GuidanceSettings()
     # the glide settings these drops were measured with: no reversion, the reserve from
@@ -96,7 +89,7 @@ def _fly(seed, i, state, wind, reserve=0.0, mode=None):
         name=f"hw32-{seed}-{i}", seed=100 * seed + i, terrain=Heightfield.flat(),
         target_ne=(0.0, 0.0), state=GuidanceState(*state), mean_wind=SteadyWind(*wind),
         gusts=DrydenConfig(intensity="moderate"), estimator={"kind": "gnss-heading"},
-        sensors=SensorConfig(enabled=True), guidance=g, planner=PLANNER))
+        sensors=SensorConfig(enabled=True), guidance=g))
 
 
 def _along(r, wind):
