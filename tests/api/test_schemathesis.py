@@ -34,6 +34,27 @@ from schemathesis.core.parameters import ParameterLocation
 
 from foilpath_api.app import create_app
 
+
+def _preimport_hypothesis_internals() -> None:
+    """Import Hypothesis's strategy modules now, at a shallow stack.
+
+    Hypothesis imports some of them lazily, from deep inside a draw (about 250 frames for a
+    scenario body). pytest assert-rewrites every module of a plugin's distribution on
+    import, which runs ``ast.parse``. On CPython 3.11.7, that parse at such a depth can raise
+    ``SystemError: AST constructor recursion depth mismatch``: CPython gh-106905, fixed after
+    3.11.7. The clean-clone CI saw it once on ``POST /v1/release``, at
+    ``hypothesis.strategies._internal.random``."""
+    import importlib
+    import pkgutil
+
+    import hypothesis.strategies._internal as internal
+
+    for mod in pkgutil.iter_modules(internal.__path__, internal.__name__ + "."):
+        importlib.import_module(mod.name)
+
+
+_preimport_hypothesis_internals()
+
 CONFIG = {
     "seed": 20141013,
     "request-timeout": 60,
